@@ -1,0 +1,189 @@
+"""The paper's aircraft climb model (Botelho, section 3).
+
+State ``u = (u1, u2, u3, u4) = (h, gamma, V, x)``: altitude h [ft], flight-path
+angle gamma [rad], speed V [ft/s], horizontal position x [ft]; time in s.
+
+    h'     = V sin(gamma)
+    gamma' = (T sin(e3) + L) / (m_f V) - g cos(gamma) / V
+    V'     = (T cos(e3) - D) / m_f - g sin(gamma)
+    x'     = V cos(gamma)
+
+with rho = rho0 exp(-h / B9), L = rho V^2 C_L S_f / 2, D = rho V^2 C_D S_f / 2 and
+thrust T = D + m_f g sin(gamma). C_L and C_D are the paper's quadratic
+polynomials in the angle of attack ``a`` in degrees.
+"""
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ._jit import kernel
+
+#: The states, in the paper's order u1..u4, and their units.
+STATE_NAMES = ('h', 'gamma', 'V', 'x')
+STATE_UNITS = ('ft', 'rad', 'ft/s', 'ft')
+
+
+@dataclass(frozen=True)
+class AircraftParameters:
+    """Constants of the climb model; the defaults are the paper's values.
+
+    Units are the paper's British units. ``mass`` is the paper's
+    ``m_f = 120,000 (2.2)`` used directly as the mass in the equations of
+    motion. The paper also lists ``R_e = 2.09e7 ft``; its equations do not use
+    it, so neither does this model.
+    """
+
+    mass: float = 120000.0 * 2.2                  # m_f
+    wing_area: float = 260.0 * 3.2 ** 2           # S_f [ft^2]
+    angle_of_attack: float = 12.0                 # a [deg], as in C_L, C_D
+    thrust_angle: float = 0.19                    # e3 [rad]
+    gravity: float = 32.0                         # g [ft/s^2]
+    sea_level_density: float = 0.00239            # rho0 [slug/ft^3]
+    density_scale_height: float = 26600.0         # B9 [ft]
+    lift_a2: float = -0.0005225                   # C_L = lift_a2 a^2
+    lift_a1: float = 0.003506                     #     + lift_a1 a
+    lift_a0: float = 0.1577 * 4.5                 #     + lift_a0
+    drag_a2: float = 0.0001432                    # C_D = drag_a2 a^2
+    drag_a1: float = 0.0058                       #     + drag_a1 a
+    drag_a0: float = 0.2204 * 1.8                 #     + drag_a0
+
+    def __post_init__(self):
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'{field.name} must be a real number, got {value!r}')
+            if not math.isfinite(value):
+                raise ValueError(f'{field.name} must be finite, got {value!r}')
+        for name in ('mass', 'wing_area', 'gravity', 'sea_level_density',
+                     'density_scale_height'):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f'{name} must be > 0, got {getattr(self, name)!r}')
+
+    @property
+    def lift_coefficient(self):
+        """C_L at the angle of attack (dimensionless)."""
+        a = self.angle_of_attack
+        return self.lift_a2 * a ** 2 + self.lift_a1 * a + self.lift_a0
+
+    @property
+    def drag_coefficient(self):
+        """C_D at the angle of attack (dimensionless)."""
+        a = self.angle_of_attack
+        return self.drag_a2 * a ** 2 + self.drag_a1 * a + self.drag_a0
+
+    def as_dict(self):
+        """Return the constants as a plain ``{name: value}`` dict."""
+        return {field.name: getattr(self, field.name) for field in fields(self)}
+
+    def kernel_constants(self):
+        """Pack what the compiled model needs into a float64 array.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            ``[rho0 S C_D / (2 m), rho0 S C_L / (2 m), 1 / B9, g, sin e3, cos e3]``.
+        """
+        half_rho_s_over_m = 0.5 * self.sea_level_density * self.wing_area / self.mass
+        return np.array([half_rho_s_over_m * self.drag_coefficient,
+                         half_rho_s_over_m * self.lift_coefficient,
+                         1.0 / self.density_scale_height,
+                         self.gravity,
+                         math.sin(self.thrust_angle),
+                         math.cos(self.thrust_angle)])
+
+
+PAPER_AIRCRAFT = AircraftParameters()
+
+
+@kernel(inline=True)
+def rhs_and_jacobian(h, gamma, V, constants, f, jac, with_jacobian):
+    """Evaluate f(u) and, when asked, df/du at one state.
+
+    Parameters
+    ----------
+    h, gamma, V : float
+        Altitude [ft], flight-path angle [rad], speed [ft/s] (f does not
+        depend on x).
+    constants : ndarray, shape (6,)
+        ``AircraftParameters.kernel_constants()``.
+    f : ndarray, shape (4,)
+        Output: (h', gamma', V', x').
+    jac : ndarray, shape (4, 4)
+        Output when ``with_jacobian``: ``jac[k, j] = d f_k / d u_j``.
+    with_jacobian : bool
+        False to evaluate f only (a residual check needs no more).
+    """
+    drag_k, lift_k, inv_b9, g, sin_e3, cos_e3 = (
+        constants[0], constants[1], constants[2], constants[3], constants[4], constants[5])
+    sin_g = math.sin(gamma)
+    cos_g = math.cos(gamma)
+    inv_v = 1.0 / V
+    rho_v2 = math.exp(-h * inv_b9) * V * V
+    drag = drag_k * rho_v2          # D / m_f
+    lift = lift_k * rho_v2          # L / m_f
+    thrust = drag + g * sin_g       # T / m_f
+    f2 = (thrust * sin_e3 + lift) * inv_v - g * cos_g * inv_v
+    f[0] = V * sin_g
+    f[1] = f2
+    f[2] = thrust * cos_e3 - drag - g * sin_g
+    f[3] = V * cos_g
+    if not with_jacobian:
+        return
+
+    # d/dh and d/dV of D and L (both are proportional to exp(-h/B9) V^2).
+    drag_h = -drag * inv_b9
+    lift_h = -lift * inv_b9
+    drag_v = 2.0 * drag * inv_v
+    lift_v = 2.0 * lift * inv_v
+    jac[0, 0] = 0.0
+    jac[0, 1] = V * cos_g
+    jac[0, 2] = sin_g
+    jac[0, 3] = 0.0
+    jac[1, 0] = (drag_h * sin_e3 + lift_h) * inv_v
+    jac[1, 1] = g * (cos_g * sin_e3 + sin_g) * inv_v
+    jac[1, 2] = (drag_v * sin_e3 + lift_v - f2) * inv_v
+    jac[1, 3] = 0.0
+    jac[2, 0] = drag_h * (cos_e3 - 1.0)
+    jac[2, 1] = g * cos_g * (cos_e3 - 1.0)
+    jac[2, 2] = drag_v * (cos_e3 - 1.0)
+    jac[2, 3] = 0.0
+    jac[3, 0] = 0.0
+    jac[3, 1] = -V * sin_g
+    jac[3, 2] = cos_g
+    jac[3, 3] = 0.0
+
+
+@kernel
+def _evaluate_all(u, constants, f, jac):
+    f_n = np.empty(4)
+    for n in range(u.shape[1]):
+        rhs_and_jacobian(u[0, n], u[1, n], u[2, n], constants, f_n, jac[n], True)
+        for k in range(4):
+            f[k, n] = f_n[k]
+
+
+def evaluate(u, aircraft=PAPER_AIRCRAFT):
+    """Evaluate the model at many states at once.
+
+    Parameters
+    ----------
+    u : array_like, shape (4, n)
+        States (h [ft], gamma [rad], V [ft/s], x [ft]) as columns.
+    aircraft : AircraftParameters
+
+    Returns
+    -------
+    f : ndarray, shape (4, n)
+        Time derivatives of the states.
+    jac : ndarray, shape (n, 4, 4)
+        ``jac[i, k, j] = d f_k / d u_j`` at state i.
+    """
+    u = np.ascontiguousarray(u, dtype=float)
+    if u.ndim != 2 or u.shape[0] != 4:
+        raise ValueError(f'u must have shape (4, n), got {u.shape}')
+    f = np.empty_like(u)
+    jac = np.empty((u.shape[1], 4, 4))
+    _evaluate_all(u, aircraft.kernel_constants(), f, jac)
+    return f, jac

@@ -1,0 +1,184 @@
+"""Independent references for the tests and benchmarks.
+
+Nothing here imports climb_planner: the model is written again from the
+paper's formulas (its literal form, section 3), the linear system is assembled
+as a sparse matrix and solved by a generic direct solver, and the boundary
+value problem is solved by single shooting on gamma(0).
+"""
+
+import math
+
+import numpy as np
+from scipy import integrate, linalg, optimize, sparse
+from scipy.sparse import linalg as sparse_linalg
+
+# The paper's constants, section 3.
+M_F = 120000.0 * 2.2
+S_F = 260.0 * 3.2 ** 2
+A_DEG = 12.0
+E3 = 0.19
+G = 32.0
+RHO0 = 0.00239
+B9 = 26600.0
+C_L = -0.0005225 * A_DEG ** 2 + 0.003506 * A_DEG + 0.1577 * 4.5
+C_D = 0.0001432 * A_DEG ** 2 + 0.0058 * A_DEG + 0.2204 * 1.8
+
+
+def paper_rhs(h, gamma, v, wing_area=S_F):
+    """f(u) exactly as the paper writes it (works on scalars and arrays)."""
+    rho = RHO0 * np.exp(-h / B9)
+    lift = 0.5 * rho * v ** 2 * C_L * wing_area
+    drag = 0.5 * rho * v ** 2 * C_D * wing_area
+    thrust = drag + M_F * G * np.sin(gamma)
+    return (v * np.sin(gamma),
+            (thrust * np.sin(E3) + lift) / (M_F * v) - G / v * np.cos(gamma),
+            (thrust * np.cos(E3) - drag) / M_F - G * np.sin(gamma),
+            v * np.cos(gamma))
+
+
+def paper_jacobian(h, gamma, v):
+    """df/du by hand-independent means: complex-step differentiation of paper_rhs.
+
+    Returns an array of shape (n, 4, 4).
+    """
+    h, gamma, v = (np.atleast_1d(np.asarray(w, dtype=float)) for w in (h, gamma, v))
+    step = 1e-30
+    jac = np.zeros((h.size, 4, 4))
+    for j, (dh, dg, dv) in enumerate(((1, 0, 0), (0, 1, 0), (0, 0, 1))):
+        f = paper_rhs(h + 1j * step * dh, gamma + 1j * step * dg, v + 1j * step * dv)
+        for k in range(4):
+            jac[:, k, j] = np.imag(f[k]) / step
+    return jac
+
+
+def euler_final_state(gamma0, h0, v0, x0, horizon, nodes):
+    """March the paper's forward-Euler recursion from (h0, gamma0, v0, x0)."""
+    d = horizon / nodes
+    h, gamma, v, x = h0, gamma0, v0, x0
+    sin, cos, exp = math.sin, math.cos, math.exp
+    for _ in range(nodes):
+        rho = RHO0 * exp(-h / B9)
+        lift = 0.5 * rho * v * v * C_L * S_F
+        drag = 0.5 * rho * v * v * C_D * S_F
+        thrust = drag + M_F * G * sin(gamma)
+        h, gamma, v, x = (h + d * v * sin(gamma),
+                          gamma + d * ((thrust * sin(E3) + lift) / (M_F * v) - G / v * cos(gamma)),
+                          v + d * ((thrust * cos(E3) - drag) / M_F - G * sin(gamma)),
+                          x + d * v * cos(gamma))
+    return h, gamma, v, x
+
+
+def euler_shooting(target, v0, horizon, nodes, h0=0.0, x0=0.0, bracket=(0.0, 1.5)):
+    """Single shooting on gamma(0) with the Euler recursion and brentq.
+
+    Returns (gamma0, final_state).
+    """
+    gamma0 = optimize.brentq(
+        lambda g0: euler_final_state(g0, h0, v0, x0, horizon, nodes)[0] - target,
+        *bracket, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    return gamma0, euler_final_state(gamma0, h0, v0, x0, horizon, nodes)
+
+
+def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0, bracket=(0.0, 1.5)):
+    """Single shooting on the ODE itself (solve_ivp, rtol 1e-12) and brentq."""
+    def final(g0):
+        sol = integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon),
+                                  [h0, g0, v0, x0], method='DOP853', rtol=1e-12, atol=1e-12)
+        return sol.y[:, -1]
+    gamma0 = optimize.brentq(lambda g0: final(g0)[0] - target, *bracket, xtol=1e-14)
+    return gamma0, final(gamma0)
+
+
+def assemble(a, g, h0, v0, x0, hf):
+    """The linear two-point system as one sparse matrix over all unknowns.
+
+    Unknowns are ordered u_0 (4 entries), u_1, ..., u_N. Rows: u1(0) = h0,
+    u3(0) = v0, u4(0) = x0, then u_{n+1} - A_n u_n = g_n for n = 0..N-1, then
+    u1(N) = hf.
+
+    Returns (matrix as scipy.sparse.csr_matrix, right-hand side).
+    """
+    big_n = a.shape[0]
+    size = 4 * (big_n + 1)
+    rows, cols, vals = [[0, 1, 2]], [[0, 2, 3]], [[1.0, 1.0, 1.0]]
+    n, k, j = np.meshgrid(np.arange(big_n), np.arange(4), np.arange(4), indexing='ij')
+    rows.append((3 + 4 * n + k).ravel())
+    cols.append((4 * n + j).ravel())
+    vals.append(-a.ravel())
+    n, k = np.meshgrid(np.arange(big_n), np.arange(4), indexing='ij')
+    rows.append((3 + 4 * n + k).ravel())
+    cols.append((4 * (n + 1) + k).ravel())
+    vals.append(np.ones(4 * big_n))
+    rows.append([size - 1])
+    cols.append([4 * big_n])
+    vals.append([1.0])
+    matrix = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                               shape=(size, size))
+    rhs = np.concatenate([[h0, v0, x0], g.ravel(), [hf]])
+    return matrix, rhs
+
+
+def sparse_solve(a, g, h0, v0, x0, hf):
+    """Solve the system of ``assemble`` with SuperLU; returns u of shape (4, N + 1)."""
+    matrix, rhs = assemble(a, g, h0, v0, x0, hf)
+    return sparse_linalg.spsolve(matrix.tocsc(), rhs).reshape(-1, 4).T
+
+
+def _rhs_and_jacobian_vectorised(u):
+    """Analytic f and df/du of the paper's model for all nodes at once (numpy)."""
+    h, gamma, v = u[0], u[1], u[2]
+    rho = RHO0 * np.exp(-h / B9)
+    drag = 0.5 * rho * v ** 2 * C_D * S_F / M_F
+    lift = 0.5 * rho * v ** 2 * C_L * S_F / M_F
+    sin_g, cos_g = np.sin(gamma), np.cos(gamma)
+    thrust = drag + G * sin_g
+    f = np.array([v * sin_g, (thrust * np.sin(E3) + lift - G * cos_g) / v,
+                  thrust * np.cos(E3) - drag - G * sin_g, v * cos_g])
+    jac = np.zeros((u.shape[1], 4, 4))
+    jac[:, 0, 1], jac[:, 0, 2] = v * cos_g, sin_g
+    jac[:, 1, 0] = -(drag * np.sin(E3) + lift) / (B9 * v)
+    jac[:, 1, 1] = G * (cos_g * np.sin(E3) + sin_g) / v
+    jac[:, 1, 2] = (2 * (drag * np.sin(E3) + lift) / v - f[1]) / v
+    jac[:, 2, 0] = -drag / B9 * (np.cos(E3) - 1)
+    jac[:, 2, 1] = G * cos_g * (np.cos(E3) - 1)
+    jac[:, 2, 2] = 2 * drag / v * (np.cos(E3) - 1)
+    jac[:, 3, 1], jac[:, 3, 2] = -v * sin_g, cos_g
+    return f, jac
+
+
+def banded_newton(target, v0, horizon, nodes, guess, h0=0.0, x0=0.0, tolerance=1e-10,
+                  residual_tolerance=1e-10, max_iterations=50):
+    """Newton on the same Euler system, linear steps by ``scipy.linalg.solve_banded``.
+
+    The baseline for the benchmark: the same discretisation, linearisation,
+    initial guess and stopping rule as climb_planner, with a generic banded
+    LAPACK solve (lower bandwidth 6, upper 1 in the ordering of ``assemble``)
+    instead of the sweep. Returns (u, iterations).
+    """
+    d = horizon / nodes
+    u = np.array(guess, dtype=float)
+    size = 4 * (nodes + 1)
+    ab = np.zeros((8, size))              # ab[1 + r - c, c] = M[r, c]
+    steps = 4 * np.arange(nodes)
+    ab[1, 0] = ab[0, 2] = ab[0, 3] = 1.0  # u1(0), u3(0), u4(0)
+    ab[4, 4 * nodes] = 1.0                # u1(N), in row size - 1
+    ab[0, 4:] = 1.0                       # u_{n+1} in row 3 + 4n + k
+    update = math.inf
+    for iteration in range(max_iterations + 1):
+        f, jac = _rhs_and_jacobian_vectorised(u)
+        phi = u[:, :-1] + d * f[:, :-1]
+        scale = 1.0 + np.max(np.abs(u), axis=1)
+        residual = np.max(np.max(np.abs(u[:, 1:] - phi), axis=1) / scale)
+        if update <= tolerance and residual <= residual_tolerance:
+            return u, iteration
+        a = d * jac[:-1]
+        a[:, np.arange(4), np.arange(4)] += 1.0
+        g = d * (f[:, :-1].T - np.einsum('nkj,jn->nk', jac[:-1], u[:, :-1]))
+        for k in range(4):                # -A_n on u_n, in row 3 + 4n + k
+            for j in range(4):
+                ab[4 + k - j, steps + j] = -a[:, k, j]
+        rhs = np.concatenate([[h0, v0, x0], g.ravel(), [target]])
+        new = linalg.solve_banded((6, 1), ab, rhs, check_finite=False).reshape(-1, 4).T
+        update = np.max(np.max(np.abs(new - u), axis=1) / scale)
+        u = new
+    return u, max_iterations
