@@ -68,24 +68,45 @@ def euler_final_state(gamma0, h0, v0, x0, horizon, nodes):
     return h, gamma, v, x
 
 
-def euler_shooting(target, v0, horizon, nodes, h0=0.0, x0=0.0, bracket=(0.0, 1.5)):
+def lowest_root_bracket(height_miss, low=-1.0, high=1.55, samples=52):
+    """Scan gamma(0) upwards; return the first interval where height_miss changes sign.
+
+    Near its highest reachable altitude a climb has two solutions; like the
+    planner, the references take the flatter one (the lower gamma(0)).
+    """
+    grid = np.linspace(low, high, samples)
+    values = [height_miss(g0) for g0 in grid]
+    for i in range(samples - 1):
+        if np.sign(values[i]) != np.sign(values[i + 1]):
+            return grid[i], grid[i + 1]
+    raise ValueError('target not reachable for any gamma(0) in the scanned range')
+
+
+def euler_shooting(target, v0, horizon, nodes, h0=0.0, x0=0.0):
     """Single shooting on gamma(0) with the Euler recursion and brentq.
 
     Returns (gamma0, final_state).
     """
-    gamma0 = optimize.brentq(
-        lambda g0: euler_final_state(g0, h0, v0, x0, horizon, nodes)[0] - target,
-        *bracket, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    def miss(g0):
+        return euler_final_state(g0, h0, v0, x0, horizon, nodes)[0] - target
+    gamma0 = optimize.brentq(miss, *lowest_root_bracket(miss), xtol=1e-15,
+                             rtol=4 * np.finfo(float).eps, maxiter=200)
     return gamma0, euler_final_state(gamma0, h0, v0, x0, horizon, nodes)
 
 
-def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0, bracket=(0.0, 1.5)):
-    """Single shooting on the ODE itself (solve_ivp, rtol 1e-12) and brentq."""
+def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0):
+    """Single shooting on the ODE itself (solve_ivp DOP853, rtol 1e-12) and brentq.
+
+    Returns (gamma0, final_state).
+    """
     def final(g0):
         sol = integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon),
-                                  [h0, g0, v0, x0], method='DOP853', rtol=1e-12, atol=1e-12)
+                                  [h0, g0, v0, x0], method='DOP853', rtol=1e-12, atol=1e-10)
         return sol.y[:, -1]
-    gamma0 = optimize.brentq(lambda g0: final(g0)[0] - target, *bracket, xtol=1e-14)
+
+    def miss(g0):
+        return final(g0)[0] - target
+    gamma0 = optimize.brentq(miss, *lowest_root_bracket(miss, samples=27), xtol=1e-14)
     return gamma0, final(gamma0)
 
 
