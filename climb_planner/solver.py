@@ -14,16 +14,17 @@ The solve has converged when ``update <= tolerance`` and
 ``residual <= residual_tolerance``.
 """
 
+from dataclasses import dataclass, field
+from enum import Enum
+import functools
 import math
 import numbers
 import time
-from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
 
 from ._jit import kernel
-from .model import PAPER_AIRCRAFT, AircraftParameters, STATE_NAMES
+from .model import AircraftParameters, PAPER_AIRCRAFT, STATE_NAMES
 from .schemes import euler_step
 from .sweep import back_substitute, forward_step
 
@@ -141,6 +142,29 @@ def _integer(name, value, low, high):
     if not low <= value <= high:
         raise ValueError(f'{name} must be in [{low}, {high}], got {value!r}')
     return int(value)
+
+
+#: The rule each input of ``solve_climb`` follows (shared with the ROS node).
+INPUT_RULES = {
+    'target_altitude': _real,
+    'initial_speed': _positive,
+    'horizon': _positive,
+    'initial_altitude': _real,
+    'initial_x': _real,
+    'nodes': functools.partial(_integer, low=2, high=MAX_NODES),
+    'tolerance': _positive,
+    'residual_tolerance': _positive,
+    'max_iterations': functools.partial(_integer, low=1, high=MAX_ITERATIONS_CAP),
+}
+
+
+def check_input(name, value):
+    """Return ``value`` of input ``name`` normalised (float or int), or raise ValueError.
+
+    The error names the input and the rule it breaks, e.g.
+    ``initial_speed must be > 0, got -1.0``.
+    """
+    return INPUT_RULES[name](name, value)
 
 
 def initial_guess(target_altitude, initial_speed, horizon, initial_altitude, initial_x, nodes):
@@ -416,15 +440,15 @@ def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0
         On invalid input, naming the argument and the rule it breaks.
     """
     started = time.perf_counter()
-    hf = _real('target_altitude', target_altitude)
-    v0 = _positive('initial_speed', initial_speed)
-    tf = _positive('horizon', horizon)
-    h0 = _real('initial_altitude', initial_altitude)
-    x0 = _real('initial_x', initial_x)
-    nodes = _integer('nodes', nodes, 2, MAX_NODES)
-    tolerance = _positive('tolerance', tolerance)
-    residual_tolerance = _positive('residual_tolerance', residual_tolerance)
-    max_iterations = _integer('max_iterations', max_iterations, 1, MAX_ITERATIONS_CAP)
+    hf = check_input('target_altitude', target_altitude)
+    v0 = check_input('initial_speed', initial_speed)
+    tf = check_input('horizon', horizon)
+    h0 = check_input('initial_altitude', initial_altitude)
+    x0 = check_input('initial_x', initial_x)
+    nodes = check_input('nodes', nodes)
+    tolerance = check_input('tolerance', tolerance)
+    residual_tolerance = check_input('residual_tolerance', residual_tolerance)
+    max_iterations = check_input('max_iterations', max_iterations)
     if aircraft is None:
         aircraft = PAPER_AIRCRAFT
     elif not isinstance(aircraft, AircraftParameters):

@@ -1,0 +1,85 @@
+"""Call a running climb_planner node as any other ROS 2 node would (``climb_planner call``)."""
+
+import os
+import time
+
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from std_msgs.msg import Float64MultiArray
+
+from . import messages
+from .node import LATCHED
+
+
+class CallError(RuntimeError):
+    """The call did not produce a plan; ``invalid`` is True when the request was refused."""
+
+    def __init__(self, reason, invalid=False):
+        super().__init__(reason)
+        self.invalid = invalid
+
+
+def plan_request(inputs):
+    """A SetParametersAtomically request carrying ``inputs`` (name -> int or float)."""
+    request = SetParametersAtomically.Request()
+    for name, value in inputs.items():
+        if isinstance(value, int):
+            parameter_value = ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                             integer_value=value)
+        else:
+            parameter_value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                             double_value=float(value))
+        request.parameters.append(Parameter(name=name, value=parameter_value))
+    return request
+
+
+def call_planner(inputs, node='/climb_planner', timeout=30.0):
+    """Plan through a node's ~/plan service and wait for the matching ~/trajectory.
+
+    Parameters
+    ----------
+    inputs : dict
+        Request fields (``messages.REQUEST_FIELDS``).
+    node : str
+        Fully qualified name of the planner node.
+    timeout : float
+        Seconds to wait for the service, the response and the trajectory.
+
+    Returns
+    -------
+    ClimbSolution
+
+    Raises
+    ------
+    CallError
+        When the service is not there, times out, or refuses the request.
+    """
+    rclpy.init(args=[])
+    client_node = rclpy.create_node(f'climb_planner_call_{os.getpid()}')
+    try:
+        received = []
+        client_node.create_subscription(Float64MultiArray, f'{node}/trajectory',
+                                        received.append, LATCHED)
+        client = client_node.create_client(SetParametersAtomically, f'{node}/plan')
+        deadline = time.monotonic() + timeout
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise CallError(f'service {node}/plan not available after {timeout:g} s')
+        future = client.call_async(plan_request(inputs))
+        rclpy.spin_until_future_complete(client_node, future,
+                                         timeout_sec=max(0.0, deadline - time.monotonic()))
+        if not future.done():
+            raise CallError(f'no response from {node}/plan within {timeout:g} s')
+        result = future.result().result
+        if not result.successful:
+            raise CallError(result.reason, invalid=result.reason.startswith('invalid request'))
+        while time.monotonic() < deadline:
+            for message in received:
+                if messages.matches(result.reason, message):
+                    return messages.solution_from_messages(result.reason, message)
+            rclpy.spin_once(client_node, timeout_sec=0.05)
+        raise CallError(f'planned ({result.reason}) but no matching {node}/trajectory '
+                        f'within {timeout:g} s')
+    finally:
+        client_node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,135 @@
+"""The climb_planner ROS 2 node: ~/plan service, latched ~/trajectory and ~/path, parameters.
+
+Plans run one at a time in their own callback group; the parameter services
+(what ``ros2 param`` calls) run in the default group on other executor threads,
+so they answer during a long solve (the solver releases the GIL).
+"""
+
+import traceback
+
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+from . import messages
+from .solver import check_input, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
+
+#: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
+LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Defaults of the solver settings a request may override (``solve_climb`` keywords).
+SOLVER_PARAMETERS = {
+    'nodes': (10000, 'Euler steps N of a plan (the trajectory has N + 1 samples)',
+              dict(integer_range=[IntegerRange(from_value=2, to_value=MAX_NODES, step=1)])),
+    'tolerance': (1e-10, 'Newton converges when the update, in max-norm relative to '
+                  '1 + max|state|, is at most this; > 0', {}),
+    'residual_tolerance': (1e-10, 'and when the discrete residual u(n+1) - u(n) - d f(u(n)), '
+                           'same norm, is at most this; > 0', {}),
+    'max_iterations': (50, 'Newton steps allowed per plan',
+                       dict(integer_range=[IntegerRange(from_value=1,
+                                                        to_value=MAX_ITERATIONS_CAP, step=1)])),
+    'initial_altitude': (0.0, 'h(0) [ft] when a request does not give it; finite', {}),
+    'initial_x': (0.0, 'x(0) [ft] when a request does not give it; finite', {}),
+}
+#: Parameters of the node's outputs.
+OUTPUT_PARAMETERS = {
+    'frame_id': ('map', 'header.frame_id of ~/path and its poses; not empty', {}),
+    'path_max_poses': (1000, 'most poses in ~/path; more samples are decimated evenly, both '
+                       'ends kept (~/trajectory always has every sample)',
+                       dict(integer_range=[IntegerRange(from_value=2, to_value=MAX_NODES + 1,
+                                                        step=1)])),
+}
+
+
+class ClimbPlannerNode(Node):
+    """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out."""
+
+    def __init__(self, **kwargs):
+        super().__init__('climb_planner', **kwargs)
+        for name, (default, description, ranges) in {**SOLVER_PARAMETERS,
+                                                      **OUTPUT_PARAMETERS}.items():
+            self.declare_parameter(name, default,
+                                   ParameterDescriptor(description=description, **ranges))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED)
+        self._path = self.create_publisher(Path, '~/path', LATCHED)
+        self._plans = 0
+        # Load (or compile) the solver's kernels now, not in the first request.
+        solve_climb(35000.0, 960.0, 40.0, nodes=100)
+        self.create_service(SetParametersAtomically, '~/plan', self._plan,
+                            callback_group=MutuallyExclusiveCallbackGroup())
+        self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
+
+    def _check_parameters(self, parameters):
+        """Refuse a parameter value that breaks its rule (rclpy checks types and ranges)."""
+        for parameter in parameters:
+            try:
+                if parameter.name in SOLVER_PARAMETERS:
+                    check_input(parameter.name, parameter.value)
+                elif parameter.name == 'frame_id' and not parameter.value:
+                    raise ValueError('frame_id must not be empty')
+            except ValueError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _plan(self, request, response):
+        """Answer one ~/plan request; publish only a converged plan."""
+        try:
+            settings = {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS}
+            settings.update(messages.parse_plan_request(request.parameters))
+            solution = solve_climb(**settings)
+            if not solution.converged:
+                return self._answer(response, False, messages.failure_reason(solution))
+            stamp = self.get_clock().now().to_msg()
+            trajectory = messages.trajectory_message(solution)
+            path = messages.path_message(solution, stamp, self.get_parameter('frame_id').value,
+                                         self.get_parameter('path_max_poses').value)
+        except ValueError as error:
+            return self._answer(response, False, f'invalid request: {error}')
+        except Exception as error:  # the node answers, whatever happened
+            self.get_logger().error(traceback.format_exc())
+            return self._answer(response, False,
+                                f'internal error: {type(error).__name__}: {error}')
+        self._plans += 1
+        self._trajectory.publish(trajectory)
+        self._path.publish(path)
+        return self._answer(response, True, messages.plan_reason(self._plans, stamp, solution))
+
+    def _answer(self, response, successful, reason):
+        if successful:
+            self.get_logger().info(reason)
+        else:
+            self.get_logger().warning(reason)
+        response.result = SetParametersResult(successful=successful, reason=reason)
+        return response
+
+
+def main(args=None):
+    """Run the node until Ctrl-C or shutdown (console script ``climb_planner_node``)."""
+    rclpy.init(args=args)
+    node = None
+    executor = MultiThreadedExecutor(num_threads=3)
+    try:
+        node = ClimbPlannerNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
