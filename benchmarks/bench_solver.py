@@ -24,9 +24,9 @@ from scipy.integrate import solve_bvp
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 
-import references  # noqa: E402  (the test suite's independent references)
+import references  # noqa: E402, I100  (the test suite's independent references)
 
-PAPER = dict(target_altitude=35000.0, initial_speed=960.0, horizon=40.0)
+PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
 COLD_START = ('import time; t = time.perf_counter(); from climb_planner import solve_climb; '
               's = solve_climb(35000, 960, 40); print(time.perf_counter() - t, s.converged)')
 

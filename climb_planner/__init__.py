@@ -1,7 +1,7 @@
-"""climb_planner: the Botelho sweep-based Newton solver for an aircraft climb, served over ROS 2."""
+"""climb_planner: Botelho's sweep-based Newton solver for an aircraft climb, served by ROS 2."""
 
-from .model import PAPER_AIRCRAFT, AircraftParameters
-from .solver import MAX_NODES, ClimbSolution, ClimbStatus, solve_climb
+from .model import AircraftParameters, PAPER_AIRCRAFT
+from .solver import ClimbSolution, ClimbStatus, MAX_NODES, solve_climb
 
 __all__ = ['AircraftParameters', 'ClimbSolution', 'ClimbStatus', 'MAX_NODES',
            'PAPER_AIRCRAFT', 'solve_climb']

@@ -29,4 +29,5 @@ def kernel(function=None, *, inline=False):
         return lambda f: kernel(f, inline=inline)
     if _njit is None:
         return function
-    return _njit(cache=True, nogil=True, error_model='numpy', inline='always' if inline else 'never')(function)
+    return _njit(cache=True, nogil=True, error_model='numpy',
+                 inline='always' if inline else 'never')(function)

@@ -59,7 +59,7 @@ def build_parser():
 
 
 def problem_arguments(args):
-    """The problem options given on the command line, as ``solve_climb`` keywords."""
+    """Return the problem options given on the command line as ``solve_climb`` keywords."""
     given = {flag[2:].replace('-', '_'): getattr(args, flag[2:].replace('-', '_'))
              for flag, _, _ in PROBLEM_OPTIONS}
     missing = [name for name in REQUIRED if given[name] is None]
@@ -70,7 +70,7 @@ def problem_arguments(args):
 
 
 def summary(solution):
-    """The JSON-ready summary of a ClimbSolution (units in ``units``)."""
+    """Return the JSON-ready summary of a ClimbSolution (units in ``units``)."""
     return {
         'converged': solution.converged,
         'status': solution.status.value,
@@ -88,7 +88,7 @@ def summary(solution):
 
 
 def describe(solution):
-    """A few human-readable lines about a ClimbSolution."""
+    """Return a few human-readable lines about a ClimbSolution."""
     final = solution.state(-1)
     return '\n'.join([
         f'{solution.status.value}: {solution.message} '

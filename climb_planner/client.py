@@ -21,7 +21,7 @@ class CallError(RuntimeError):
 
 
 def plan_request(inputs):
-    """A SetParametersAtomically request carrying ``inputs`` (name -> int or float)."""
+    """Return a SetParametersAtomically request carrying ``inputs`` (name -> int or float)."""
     request = SetParametersAtomically.Request()
     for name, value in inputs.items():
         if isinstance(value, int):

@@ -24,7 +24,7 @@ from rcl_interfaces.msg import ParameterType
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .model import STATE_NAMES
-from .solver import ClimbSolution, ClimbStatus, check_input
+from .solver import check_input, ClimbSolution, ClimbStatus
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
@@ -54,7 +54,7 @@ class RequestError(ValueError):
 
 
 def _value_of(parameter, kind):
-    """The Python value of a request parameter of kind 'double' or 'integer'."""
+    """Return the Python value of a request parameter of kind 'double' or 'integer'."""
     value = parameter.value
     if value.type == ParameterType.PARAMETER_INTEGER:
         return value.integer_value          # accepted where a double is expected
@@ -133,7 +133,7 @@ def trajectory_arrays(message):
 
 
 def path_indices(samples, max_poses):
-    """Sample indices the ~/path poses show: evenly spaced, both ends included."""
+    """Return the sample indices the ~/path poses show: evenly spaced, both ends kept."""
     count = min(samples, max_poses)
     return np.unique(np.rint(np.linspace(0, samples - 1, count)).astype(int))
 
@@ -145,7 +145,7 @@ def add_seconds(stamp, seconds):
 
 
 def path_message(solution, stamp, frame_id, max_poses):
-    """The climb as a nav_msgs/Path (see the module docstring for the mapping)."""
+    """Return the climb as a nav_msgs/Path (see the module docstring for the mapping)."""
     message = Path()
     message.header.stamp = stamp
     message.header.frame_id = frame_id
@@ -165,12 +165,12 @@ def path_message(solution, stamp, frame_id, max_poses):
 
 
 def stamp_text(stamp):
-    """A Time as 'seconds.nanoseconds' (exact)."""
+    """Format a Time as 'seconds.nanoseconds' (exact)."""
     return f'{stamp.sec}.{stamp.nanosec:09d}'
 
 
 def plan_reason(plan_number, stamp, solution):
-    """The one-line ``result.reason`` of a successful plan (parsed by ``parse_reason``)."""
+    """Return the one-line ``result.reason`` of a successful plan (see ``parse_reason``)."""
     final = solution.state(-1)
     return (f'converged plan={plan_number} stamp={stamp_text(stamp)} '
             f'iterations={solution.iterations} residual={solution.residual:.3e} '
@@ -180,7 +180,7 @@ def plan_reason(plan_number, stamp, solution):
 
 
 def failure_reason(solution):
-    """The one-line ``result.reason`` of a solve that did not converge."""
+    """Return the one-line ``result.reason`` of a solve that did not converge."""
     return f'plan failed ({solution.status.value}): {solution.message}'
 
 
@@ -188,7 +188,7 @@ _FIELD = re.compile(r'(\w+)=([^\s,;]+)')
 
 
 def parse_reason(reason):
-    """The key=value fields of a ``plan_reason`` line, as strings."""
+    """Return the key=value fields of a ``plan_reason`` line, as strings."""
     return dict(_FIELD.findall(reason))
 
 
@@ -204,7 +204,7 @@ def solution_from_messages(reason, trajectory):
 
 
 def matches(reason, trajectory):
-    """Whether ``trajectory`` is the plan that ``reason`` reports (same final state)."""
+    """Tell whether ``trajectory`` is the plan ``reason`` reports (same final state)."""
     fields = parse_reason(reason)
     try:
         arrays = trajectory_arrays(trajectory)

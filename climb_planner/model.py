@@ -13,8 +13,8 @@ thrust T = D + m_f g sin(gamma). C_L and C_D are the paper's quadratic
 polynomials in the angle of attack ``a`` in degrees.
 """
 
-import math
 from dataclasses import dataclass, fields
+import math
 
 import numpy as np
 
@@ -43,11 +43,11 @@ class AircraftParameters:
     sea_level_density: float = 0.00239            # rho0 [slug/ft^3]
     density_scale_height: float = 26600.0         # B9 [ft]
     lift_a2: float = -0.0005225                   # C_L = lift_a2 a^2
-    lift_a1: float = 0.003506                     #     + lift_a1 a
-    lift_a0: float = 0.1577 * 4.5                 #     + lift_a0
+    lift_a1: float = 0.003506                     # ... + lift_a1 a
+    lift_a0: float = 0.1577 * 4.5                 # ... + lift_a0
     drag_a2: float = 0.0001432                    # C_D = drag_a2 a^2
-    drag_a1: float = 0.0058                       #     + drag_a1 a
-    drag_a0: float = 0.2204 * 1.8                 #     + drag_a0
+    drag_a1: float = 0.0058                       # ... + drag_a1 a
+    drag_a0: float = 0.2204 * 1.8                 # ... + drag_a0
 
     def __post_init__(self):
         for field in fields(self):

@@ -3,13 +3,18 @@
 Plans run one at a time in their own callback group; the parameter services
 (what ``ros2 param`` calls) run in the default group on other executor threads,
 so they answer during a long solve (the solver releases the GIL).
+
+A plan publishes ~/trajectory, then answers; ~/path (thousands of Python
+message objects, tens of ms to build) is built and published right after the
+answer by a callback of its own, so it does not delay the response. If plans
+come faster than paths can be built, only the newest plan's path is published.
 """
 
+import threading
 import traceback
 
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -29,24 +34,24 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 #: Defaults of the solver settings a request may override (``solve_climb`` keywords).
 SOLVER_PARAMETERS = {
     'nodes': (10000, 'Euler steps N of a plan (the trajectory has N + 1 samples)',
-              dict(integer_range=[IntegerRange(from_value=2, to_value=MAX_NODES, step=1)])),
+              {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES, step=1)]}),
     'tolerance': (1e-10, 'Newton converges when the update, in max-norm relative to '
                   '1 + max|state|, is at most this; > 0', {}),
     'residual_tolerance': (1e-10, 'and when the discrete residual u(n+1) - u(n) - d f(u(n)), '
                            'same norm, is at most this; > 0', {}),
     'max_iterations': (50, 'Newton steps allowed per plan',
-                       dict(integer_range=[IntegerRange(from_value=1,
-                                                        to_value=MAX_ITERATIONS_CAP, step=1)])),
+                       {'integer_range': [IntegerRange(from_value=1, to_value=MAX_ITERATIONS_CAP,
+                                                       step=1)]}),
     'initial_altitude': (0.0, 'h(0) [ft] when a request does not give it; finite', {}),
     'initial_x': (0.0, 'x(0) [ft] when a request does not give it; finite', {}),
 }
 #: Parameters of the node's outputs.
 OUTPUT_PARAMETERS = {
     'frame_id': ('map', 'header.frame_id of ~/path and its poses; not empty', {}),
-    'path_max_poses': (1000, 'most poses in ~/path; more samples are decimated evenly, both '
+    'path_max_poses': (500, 'most poses in ~/path; more samples are decimated evenly, both '
                        'ends kept (~/trajectory always has every sample)',
-                       dict(integer_range=[IntegerRange(from_value=2, to_value=MAX_NODES + 1,
-                                                        step=1)])),
+                       {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES + 1,
+                                                       step=1)]}),
 }
 
 
@@ -55,14 +60,18 @@ class ClimbPlannerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('climb_planner', **kwargs)
-        for name, (default, description, ranges) in {**SOLVER_PARAMETERS,
-                                                      **OUTPUT_PARAMETERS}.items():
+        declared = {**SOLVER_PARAMETERS, **OUTPUT_PARAMETERS}
+        for name, (default, description, ranges) in declared.items():
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
         self.add_on_set_parameters_callback(self._check_parameters)
         self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED)
         self._path = self.create_publisher(Path, '~/path', LATCHED)
         self._plans = 0
+        self._pending_path = None      # (solution, stamp, frame_id, max_poses) to publish
+        self._path_lock = threading.Lock()
+        self._path_trigger = self.create_guard_condition(
+            self._publish_path, callback_group=MutuallyExclusiveCallbackGroup())
         # Load (or compile) the solver's kernels now, not in the first request.
         solve_climb(35000.0, 960.0, 40.0, nodes=100)
         self.create_service(SetParametersAtomically, '~/plan', self._plan,
@@ -91,8 +100,8 @@ class ClimbPlannerNode(Node):
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
             trajectory = messages.trajectory_message(solution)
-            path = messages.path_message(solution, stamp, self.get_parameter('frame_id').value,
-                                         self.get_parameter('path_max_poses').value)
+            path_request = (solution, stamp, self.get_parameter('frame_id').value,
+                            self.get_parameter('path_max_poses').value)
         except ValueError as error:
             return self._answer(response, False, f'invalid request: {error}')
         except Exception as error:  # the node answers, whatever happened
@@ -101,8 +110,23 @@ class ClimbPlannerNode(Node):
                                 f'internal error: {type(error).__name__}: {error}')
         self._plans += 1
         self._trajectory.publish(trajectory)
-        self._path.publish(path)
+        with self._path_lock:
+            self._pending_path = path_request
+        self._path_trigger.trigger()
         return self._answer(response, True, messages.plan_reason(self._plans, stamp, solution))
+
+    def _publish_path(self):
+        """Build and publish the ~/path of the newest plan (guard-condition callback)."""
+        with self._path_lock:
+            path_request, self._pending_path = self._pending_path, None
+        if path_request is None:
+            return
+        try:
+            path = messages.path_message(*path_request)
+        except Exception:  # a bad path must not take the node down
+            self.get_logger().error(traceback.format_exc())
+            return
+        self._path.publish(path)
 
     def _answer(self, response, successful, reason):
         if successful:
@@ -117,7 +141,7 @@ def main(args=None):
     """Run the node until Ctrl-C or shutdown (console script ``climb_planner_node``)."""
     rclpy.init(args=args)
     node = None
-    executor = MultiThreadedExecutor(num_threads=3)
+    executor = MultiThreadedExecutor(num_threads=4)   # plan, path, parameters, spare
     try:
         node = ClimbPlannerNode()
         executor.add_node(node)

@@ -47,4 +47,3 @@ def euler_step(u_n, d, constants, f, jac, phi, a, g, linearise):
         # d (f - J u~): the paper's form, free of the cancellation in phi - A u~.
         g[k] = d * (f[k] - (jac[k, 0] * u_n[0] + jac[k, 1] * u_n[1]
                             + jac[k, 2] * u_n[2] + jac[k, 3] * u_n[3]))
-

@@ -112,7 +112,7 @@ class ClimbSolution:
 
     @property
     def nodes(self):
-        """Number of time steps N (the arrays have N + 1 samples)."""
+        """Return the number of time steps N (the arrays have N + 1 samples)."""
         return len(self.t) - 1
 
     def state(self, index):
@@ -318,8 +318,13 @@ def _newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_
 
 def _run_newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance,
                 max_iterations):
-    """Call the ``_newton`` kernel; returns (ClimbStatus, iterations, residual,
-    update, residual history, step)."""
+    """Call the ``_newton`` kernel.
+
+    Returns
+    -------
+    (ClimbStatus, int, float, float, tuple, int)
+        Status, iterations, residual, update, residual history, step.
+    """
     nodes = u.shape[1] - 1
     history = np.empty(max_iterations + 2)
     status, iterations, residual, update, count, step = _newton(
@@ -331,7 +336,7 @@ def _run_newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance,
 
 def _starting_iterate(hf, v0, tf, h0, x0, nodes, constants, tolerance, residual_tolerance,
                       max_iterations):
-    """Initial guess for Newton on ``nodes`` steps, from solves on coarser grids.
+    """Return the initial guess for Newton on ``nodes`` steps, from coarser grids.
 
     Grids ``nodes // NESTED_RATIO**k`` (k = 1, 2, ..., as long as they have at
     least NESTED_MIN_NODES steps) are solved from the coarsest up. The

@@ -9,4 +9,4 @@
     initial_altitude: 0.0        # h(0) [ft] when a request does not give it
     initial_x: 0.0               # x(0) [ft] when a request does not give it
     frame_id: map                # header.frame_id of ~/path
-    path_max_poses: 1000         # most poses in ~/path (decimated evenly, ends kept)
+    path_max_poses: 500          # most poses in ~/path (decimated evenly, ends kept)

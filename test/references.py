@@ -111,7 +111,7 @@ def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0):
 
 
 def assemble(a, g, h0, v0, x0, hf):
-    """The linear two-point system as one sparse matrix over all unknowns.
+    """Assemble the linear two-point system as one sparse matrix over all unknowns.
 
     Unknowns are ordered u_0 (4 entries), u_1, ..., u_N. Rows: u1(0) = h0,
     u3(0) = v0, u4(0) = x0, then u_{n+1} - A_n u_n = g_n for n = 0..N-1, then
@@ -133,8 +133,8 @@ def assemble(a, g, h0, v0, x0, hf):
     rows.append([size - 1])
     cols.append([4 * big_n])
     vals.append([1.0])
-    matrix = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                               shape=(size, size))
+    entries = (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols)))
+    matrix = sparse.csr_matrix(entries, shape=(size, size))
     rhs = np.concatenate([[h0, v0, x0], g.ravel(), [hf]])
     return matrix, rhs
 

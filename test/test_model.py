@@ -2,11 +2,10 @@
 
 import dataclasses
 
+from climb_planner.model import AircraftParameters, evaluate, PAPER_AIRCRAFT
 import numpy as np
 import pytest
 import references
-
-from climb_planner.model import PAPER_AIRCRAFT, AircraftParameters, evaluate
 
 
 def random_states(count, seed=0):

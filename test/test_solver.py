@@ -5,11 +5,10 @@ import os
 import subprocess
 import sys
 
+from climb_planner import ClimbStatus, MAX_NODES, solve_climb
 import numpy as np
 import pytest
 import references
-
-from climb_planner import MAX_NODES, ClimbStatus, solve_climb
 
 # (target_altitude [ft], initial_speed [ft/s], horizon [s], initial_altitude [ft])
 PAPER = (35000.0, 960.0, 40.0, 0.0)
@@ -23,7 +22,8 @@ CASES = [
 ]
 
 
-@pytest.fixture(scope='module', params=CASES, ids=lambda case: 'hf={:g} V0={:g} tf={:g} h0={:g}'.format(*case))
+@pytest.fixture(scope='module', params=CASES,
+                ids=lambda case: 'hf={:g} V0={:g} tf={:g} h0={:g}'.format(*case))
 def case(request):
     target, speed, horizon, altitude = request.param
     solution = solve_climb(target, speed, horizon, initial_altitude=altitude, initial_x=0.0)
@@ -45,7 +45,8 @@ def test_solution_satisfies_the_discrete_problem(case):
     u = np.array([solution.h, solution.gamma, solution.V, solution.x])
     d = solution.t[1] - solution.t[0]
     f = np.array(references.paper_rhs(u[0, :-1], u[1, :-1], u[2, :-1]))
-    residual = np.max(np.abs(u[:, 1:] - u[:, :-1] - d * f), axis=1) / (1 + np.max(np.abs(u), axis=1))
+    scale = 1 + np.max(np.abs(u), axis=1)
+    residual = np.max(np.abs(u[:, 1:] - u[:, :-1] - d * f), axis=1) / scale
     assert np.max(residual) <= 1e-10
     assert solution.residual <= 1e-10 and solution.update <= 1e-10
     assert solution.residual == pytest.approx(np.max(residual), rel=0.5, abs=1e-15)
@@ -59,7 +60,8 @@ def test_outputs_have_the_documented_shape():
     assert solution.nodes == 321
     assert solution.t[0] == 0.0 and solution.t[-1] == 40.0
     np.testing.assert_allclose(np.diff(solution.t), 40.0 / 321, rtol=1e-12)
-    assert (solution.h[0], solution.V[0], solution.x[0], solution.h[-1]) == (100.0, 960.0, -50.0, 35000.0)
+    assert (solution.h[0], solution.V[0], solution.x[0], solution.h[-1]) == (
+        100.0, 960.0, -50.0, 35000.0)
     assert solution.state(-1) == {'h': 35000.0, 'gamma': solution.gamma[-1], 'V': solution.V[-1],
                                   'x': solution.x[-1]}
     assert solution.solve_time_s > 0
@@ -84,7 +86,8 @@ def test_newton_converges_quadratically():
 def test_nodes_refine_towards_the_continuous_solution():
     """First order: halving the step halves the gamma(0) error (continuous reference)."""
     gamma_true, _ = references.continuous_shooting(*PAPER[:3])
-    errors = [abs(solve_climb(*PAPER[:3], nodes=n).gamma[0] - gamma_true) for n in (2000, 4000, 8000)]
+    errors = [abs(solve_climb(*PAPER[:3], nodes=n).gamma[0] - gamma_true)
+              for n in (2000, 4000, 8000)]
     for coarse, fine in zip(errors, errors[1:]):
         assert 1.8 < coarse / fine < 2.2
 
@@ -106,24 +109,24 @@ def test_unreachable_target_is_not_passed_off_as_a_solution():
 
 
 @pytest.mark.parametrize('kwargs, rule', [
-    (dict(target_altitude=math.nan), 'target_altitude must be finite'),
-    (dict(target_altitude='35000'), 'target_altitude must be a real number'),
-    (dict(initial_speed=0.0), 'initial_speed must be > 0'),
-    (dict(initial_speed=-960.0), 'initial_speed must be > 0'),
-    (dict(horizon=math.inf), 'horizon must be finite'),
-    (dict(horizon=0), 'horizon must be > 0'),
-    (dict(initial_altitude=math.nan), 'initial_altitude must be finite'),
-    (dict(initial_x=True), 'initial_x must be a real number'),
-    (dict(nodes=1), r'nodes must be in \[2, 1000000\]'),
-    (dict(nodes=MAX_NODES + 1), r'nodes must be in \[2, 1000000\]'),
-    (dict(nodes=100.0), 'nodes must be an integer'),
-    (dict(tolerance=0.0), 'tolerance must be > 0'),
-    (dict(residual_tolerance=-1e-10), 'residual_tolerance must be > 0'),
-    (dict(max_iterations=0), r'max_iterations must be in \[1, 1000\]'),
-    (dict(aircraft='paper'), 'aircraft must be an AircraftParameters'),
+    ({'target_altitude': math.nan}, 'target_altitude must be finite'),
+    ({'target_altitude': '35000'}, 'target_altitude must be a real number'),
+    ({'initial_speed': 0.0}, 'initial_speed must be > 0'),
+    ({'initial_speed': -960.0}, 'initial_speed must be > 0'),
+    ({'horizon': math.inf}, 'horizon must be finite'),
+    ({'horizon': 0}, 'horizon must be > 0'),
+    ({'initial_altitude': math.nan}, 'initial_altitude must be finite'),
+    ({'initial_x': True}, 'initial_x must be a real number'),
+    ({'nodes': 1}, r'nodes must be in \[2, 1000000\]'),
+    ({'nodes': MAX_NODES + 1}, r'nodes must be in \[2, 1000000\]'),
+    ({'nodes': 100.0}, 'nodes must be an integer'),
+    ({'tolerance': 0.0}, 'tolerance must be > 0'),
+    ({'residual_tolerance': -1e-10}, 'residual_tolerance must be > 0'),
+    ({'max_iterations': 0}, r'max_iterations must be in \[1, 1000\]'),
+    ({'aircraft': 'paper'}, 'aircraft must be an AircraftParameters'),
 ])
 def test_invalid_input_names_the_argument_and_the_rule(kwargs, rule):
-    arguments = dict(target_altitude=35000.0, initial_speed=960.0, horizon=40.0)
+    arguments = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
     arguments.update(kwargs)
     with pytest.raises(ValueError, match=rule):
         solve_climb(**arguments)

@@ -1,12 +1,11 @@
 """The paper's sweep against a generic sparse direct solve of the same system."""
 
+from climb_planner.model import evaluate, PAPER_AIRCRAFT
+from climb_planner.solver import initial_guess
+from climb_planner.sweep import SingularStepError, sweep
 import numpy as np
 import pytest
 import references
-
-from climb_planner.model import PAPER_AIRCRAFT, evaluate
-from climb_planner.solver import initial_guess
-from climb_planner.sweep import SingularStepError, sweep
 
 
 def relative_error(u, reference):

@@ -1,0 +1,106 @@
+"""Helpers for end-to-end tests: a planner node process and a test node talking to it."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+from climb_planner.client import plan_request
+from climb_planner.node import LATCHED
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from rclpy.parameter_client import AsyncParameterClient
+from std_msgs.msg import Float64MultiArray
+
+
+def node_command(*ros_args):
+    """Return the planner command: its console script, or ``python -m`` when not on PATH."""
+    script = shutil.which('climb_planner_node')
+    command = [script] if script else [sys.executable, '-m', 'climb_planner.node']
+    return command + (['--ros-args', *ros_args] if ros_args else [])
+
+
+class PlannerProcess:
+    """``climb_planner_node`` running as a process of its own."""
+
+    def __init__(self, *ros_args):
+        self.process = subprocess.Popen(node_command(*ros_args), stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+
+    def interrupt(self, timeout=20.0):
+        """Send SIGINT, wait; return (exit status, stdout, stderr)."""
+        self.process.send_signal(signal.SIGINT)
+        out, err = self.process.communicate(timeout=timeout)
+        return self.process.returncode, out, err
+
+    def kill(self):
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.communicate()
+
+
+class PlannerClient:
+    """A test node: calls ~/plan, records ~/trajectory and ~/path, sets parameters."""
+
+    def __init__(self, planner='/climb_planner'):
+        self.node = rclpy.create_node(f'tester_{os.getpid()}_{time.monotonic_ns()}')
+        self.planner = planner
+        self.client = self.node.create_client(SetParametersAtomically, f'{planner}/plan')
+        self.parameters = AsyncParameterClient(self.node, planner)
+        self.trajectories = []
+        self.paths = []
+        self.subscribe()
+
+    def subscribe(self):
+        """(Re)subscribe to the latched topics, forgetting what was received."""
+        for subscription in list(self.node.subscriptions):
+            self.node.destroy_subscription(subscription)
+        self.trajectories, self.paths = [], []
+        self.node.create_subscription(Float64MultiArray, f'{self.planner}/trajectory',
+                                      self.trajectories.append, LATCHED)
+        self.node.create_subscription(Path, f'{self.planner}/path', self.paths.append, LATCHED)
+
+    def spin_until(self, predicate, timeout=20.0):
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        return True
+
+    def wait_for_planner(self, timeout=30.0):
+        assert self.client.wait_for_service(timeout_sec=timeout), 'planner service not up'
+        assert self.parameters.wait_for_services(timeout_sec=timeout)
+
+    def call_async(self, request):
+        return self.client.call_async(request)
+
+    def wait(self, future, timeout=60.0):
+        assert self.spin_until(future.done, timeout), 'no answer in time'
+        return future.result()
+
+    def plan(self, inputs=None, parameters=None, timeout=60.0):
+        """Call ~/plan with ``inputs`` (dict) or raw ``parameters``; return the result."""
+        request = plan_request(inputs) if parameters is None else \
+            SetParametersAtomically.Request(parameters=parameters)
+        return self.wait(self.call_async(request), timeout).result
+
+    def set_parameter(self, parameter):
+        return self.wait(self.parameters.set_parameters([parameter])).results[0]
+
+    def get_parameter(self, name):
+        return self.wait(self.parameters.get_parameters([name])).values[0]
+
+
+def raw_parameter(name, kind, **values):
+    """Build an rcl_interfaces Parameter of ParameterType ``kind`` with the given values."""
+    return Parameter(name=name, value=ParameterValue(type=kind, **values))
+
+
+PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
+DOUBLE, INTEGER = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER
+STRING = ParameterType.PARAMETER_STRING

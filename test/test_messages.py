@@ -1,0 +1,144 @@
+"""Pure conversions between ClimbSolution, requests and ROS messages (no DDS)."""
+
+import math
+
+from builtin_interfaces.msg import Time
+from climb_planner import messages, solve_climb
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+
+
+@pytest.fixture(scope='module')
+def solution():
+    return solve_climb(35000.0, 960.0, 40.0, nodes=2500)
+
+
+def parameter(name, value=None, kind=None):
+    """Build a request Parameter; its type follows the value unless ``kind`` is given."""
+    if kind is None:
+        kind = {bool: 'bool', int: 'integer', float: 'double', str: 'string'}[type(value)]
+    field = {'bool': 'bool_value', 'integer': 'integer_value', 'double': 'double_value',
+             'string': 'string_value', 'double_array': 'double_array_value',
+             'not_set': None}[kind]
+    parameter_value = ParameterValue(type=getattr(ParameterType, 'PARAMETER_' + kind.upper()))
+    if field:
+        setattr(parameter_value, field, value)
+    return Parameter(name=name, value=parameter_value)
+
+
+PAPER_REQUEST = [parameter('target_altitude', 35000.0), parameter('initial_speed', 960),
+                 parameter('horizon', 40.0)]
+
+
+def test_request_with_integers_for_doubles():
+    inputs = messages.parse_plan_request(PAPER_REQUEST + [parameter('nodes', 500)])
+    assert inputs == {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0,
+                      'nodes': 500}
+    assert isinstance(inputs['initial_speed'], float)
+
+
+@pytest.mark.parametrize('extra, reason', [
+    ([parameter('colour', 1.0)], "unknown field 'colour'"),
+    ([parameter('horizon', 20.0)], 'horizon given more than once'),
+    ([parameter('nodes', 100.0)], 'nodes must be an integer, got double'),
+    ([parameter('tolerance', '1e-9')], 'tolerance must be a double or an integer, got string'),
+    ([parameter('initial_x', True)], 'initial_x must be a double or an integer, got bool'),
+    ([parameter('initial_x', None, 'not_set')], 'initial_x must be a double or an integer, '
+                                                'got not_set'),
+    ([parameter('initial_x', [1.0], 'double_array')], 'got double_array'),
+    ([parameter('nodes', 1)], r'nodes must be in \[2, 1000000\]'),
+    ([parameter('max_iterations', 0)], r'max_iterations must be in \[1, 1000\]'),
+    ([parameter('tolerance', -1.0)], 'tolerance must be > 0'),
+    ([parameter('initial_altitude', math.nan)], 'initial_altitude must be finite'),
+])
+def test_bad_requests_name_the_field(extra, reason):
+    with pytest.raises(messages.RequestError, match=reason):
+        messages.parse_plan_request(PAPER_REQUEST + extra)
+
+
+def test_missing_fields_are_listed_with_units():
+    expected = r'missing required field\(s\): initial_speed \[ft/s\], horizon \[s\]'
+    with pytest.raises(messages.RequestError, match=expected):
+        messages.parse_plan_request(PAPER_REQUEST[:1])
+
+
+@pytest.mark.parametrize('value', [math.inf, -math.inf, -5.0, 0.0])
+def test_bad_speed_values_are_refused(value):
+    with pytest.raises(messages.RequestError, match='initial_speed must be'):
+        messages.parse_plan_request([PAPER_REQUEST[0], parameter('initial_speed', value),
+                                     PAPER_REQUEST[2]])
+
+
+def test_trajectory_layout_and_round_trip(solution):
+    message = messages.trajectory_message(solution)
+    samples = solution.nodes + 1
+    first, second = message.layout.dim
+    assert (first.label, first.size, first.stride) == ('t,h,gamma,V,x', 5, 5 * samples)
+    assert (second.label, second.size, second.stride) == ('sample', samples, samples)
+    assert message.layout.data_offset == 0
+    assert len(message.data) == 5 * samples
+    data = np.asarray(message.data)
+    for row, name in enumerate(('t', 'h', 'gamma', 'V', 'x')):
+        np.testing.assert_array_equal(data[row * samples:(row + 1) * samples],
+                                      getattr(solution, name))
+    arrays = messages.trajectory_arrays(message)
+    np.testing.assert_array_equal(arrays['gamma'], solution.gamma)
+
+
+def test_foreign_layout_is_refused(solution):
+    message = messages.trajectory_message(solution)
+    message.layout.dim[0].label = 'something else'
+    with pytest.raises(ValueError, match='layout'):
+        messages.trajectory_arrays(message)
+
+
+@pytest.mark.parametrize('samples, max_poses', [(10001, 1000), (11, 1000), (5, 2), (1001, 1000)])
+def test_path_indices_are_even_and_keep_both_ends(samples, max_poses):
+    indices = messages.path_indices(samples, max_poses)
+    assert len(indices) == min(samples, max_poses)
+    assert indices[0] == 0 and indices[-1] == samples - 1
+    steps = np.diff(indices)
+    assert steps.min() >= 1 and steps.max() - steps.min() <= 1
+
+
+def test_path_matches_the_solution(solution):
+    stamp = Time(sec=100, nanosec=999_000_000)
+    path = messages.path_message(solution, stamp, 'map', 100)
+    indices = messages.path_indices(solution.nodes + 1, 100)
+    assert path.header.frame_id == 'map' and path.header.stamp == stamp
+    assert len(path.poses) == 100
+    for pose, index in zip(path.poses, indices):
+        assert pose.header.frame_id == 'map'
+        assert pose.pose.position.x == solution.x[index]
+        assert pose.pose.position.y == 0.0
+        assert pose.pose.position.z == solution.h[index]
+        q = pose.pose.orientation
+        assert (q.x, q.z) == (0.0, 0.0)
+        assert math.isclose(q.y ** 2 + q.w ** 2, 1.0, rel_tol=1e-15)
+        assert -2 * math.atan2(q.y, q.w) == pytest.approx(solution.gamma[index], abs=1e-15)
+        t = pose.header.stamp.sec - 100 + (pose.header.stamp.nanosec - 999_000_000) * 1e-9
+        assert t == pytest.approx(solution.t[index], abs=1e-9)
+
+
+def test_add_seconds_carries_into_seconds():
+    assert messages.add_seconds(Time(sec=1, nanosec=900_000_000), 0.25) == Time(
+        sec=2, nanosec=150_000_000)
+
+
+def test_reason_round_trip_and_matching(solution):
+    stamp = Time(sec=12, nanosec=3)
+    reason = messages.plan_reason(7, stamp, solution)
+    assert '\n' not in reason
+    fields = messages.parse_reason(reason)
+    assert fields['plan'] == '7' and fields['stamp'] == '12.000000003'
+    assert int(fields['iterations']) == solution.iterations
+    assert float(fields['gamma']) == solution.gamma[-1]
+    assert float(fields['x']) == solution.x[-1]
+    trajectory = messages.trajectory_message(solution)
+    assert messages.matches(reason, trajectory)
+    rebuilt = messages.solution_from_messages(reason, trajectory)
+    np.testing.assert_array_equal(rebuilt.h, solution.h)
+    assert rebuilt.converged and rebuilt.iterations == solution.iterations
+    other = messages.trajectory_message(solve_climb(30000.0, 960.0, 40.0, nodes=2500))
+    assert not messages.matches(reason, other)

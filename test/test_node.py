@@ -1,0 +1,219 @@
+"""The node end to end: its own process, called over Fast DDS on loopback by a test node."""
+
+import os
+import tempfile
+
+from climb_planner import messages, solve_climb
+from climb_planner.client import plan_request
+import numpy as np
+import pytest
+import rclpy
+import references
+from rosnode import DOUBLE, INTEGER, PAPER, PlannerClient, PlannerProcess, raw_parameter, STRING
+
+
+@pytest.fixture(scope='module')
+def context():
+    rclpy.init()
+    yield None
+    rclpy.shutdown()
+
+
+@pytest.fixture(scope='module')
+def planner(context):
+    process = PlannerProcess()
+    tester = PlannerClient()
+    try:
+        tester.wait_for_planner()
+        yield process, tester
+    finally:
+        process.kill()
+        tester.node.destroy_node()
+
+
+@pytest.fixture(scope='module')
+def paper_plan(planner):
+    """Plan the paper case once; return the result and what was published."""
+    _, tester = planner
+    result = tester.plan(PAPER)
+    assert result.successful, result.reason
+    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+                                         for m in tester.trajectories) and tester.paths)
+    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    return result, trajectory, tester.paths[-1]
+
+
+def test_paper_case_trajectory(paper_plan):
+    result, trajectory, _ = paper_plan
+    arrays = messages.trajectory_arrays(trajectory)
+    assert trajectory.layout.dim[0].label == 't,h,gamma,V,x'
+    assert trajectory.layout.dim[1].size == 10001
+    assert trajectory.layout.dim[0].stride == 5 * 10001
+    assert len(trajectory.data) == 5 * 10001
+    assert (arrays['t'][0], arrays['t'][-1]) == (0.0, 40.0)
+    assert (arrays['h'][0], arrays['V'][0], arrays['x'][0], arrays['h'][-1]) == (
+        0.0, 960.0, 0.0, 35000.0)
+    local = solve_climb(35000.0, 960.0, 40.0)
+    for name in ('t', 'h', 'gamma', 'V', 'x'):
+        np.testing.assert_array_equal(arrays[name], getattr(local, name))
+    gamma0, final = references.euler_shooting(35000.0, 960.0, 40.0, 10000)
+    assert abs(arrays['gamma'][0] - gamma0) <= 1e-8
+    np.testing.assert_allclose([arrays[k][-1] for k in ('h', 'gamma', 'V', 'x')], final,
+                               rtol=1e-8)
+
+
+def test_reason_reports_the_plan(paper_plan):
+    result, trajectory, path = paper_plan
+    fields = messages.parse_reason(result.reason)
+    assert result.reason.startswith('converged plan=')
+    assert int(fields['iterations']) >= 1 and float(fields['residual']) <= 1e-10
+    assert float(fields['solve_time_s']) > 0
+    assert fields['stamp'] == messages.stamp_text(path.header.stamp)
+    assert float(fields['gamma']) == messages.trajectory_arrays(trajectory)['gamma'][-1]
+
+
+def test_path_matches_the_arrays(paper_plan):
+    _, trajectory, path = paper_plan
+    arrays = messages.trajectory_arrays(trajectory)
+    indices = messages.path_indices(10001, 500)
+    assert path.header.frame_id == 'map'
+    assert len(path.poses) == len(indices) == 500
+    np.testing.assert_array_equal([p.pose.position.x for p in path.poses], arrays['x'][indices])
+    np.testing.assert_array_equal([p.pose.position.z for p in path.poses], arrays['h'][indices])
+    pitch = [-2 * np.arctan2(p.pose.orientation.y, p.pose.orientation.w) for p in path.poses]
+    np.testing.assert_allclose(pitch, arrays['gamma'][indices], atol=1e-15)
+    start = path.header.stamp.sec + path.header.stamp.nanosec * 1e-9
+    last = path.poses[-1].header.stamp
+    assert last.sec + last.nanosec * 1e-9 - start == pytest.approx(40.0, abs=1e-6)
+
+
+def test_late_subscriber_gets_the_last_plan(paper_plan, planner):
+    result, _, _ = paper_plan
+    _, tester = planner
+    tester.subscribe()
+    assert tester.spin_until(lambda: tester.trajectories and tester.paths)
+    assert messages.matches(result.reason, tester.trajectories[-1])
+
+
+@pytest.mark.parametrize('parameters, field', [
+    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0)], 'initial_speed'),
+    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
+      raw_parameter('wind', DOUBLE, double_value=1.0)], "'wind'"),
+    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
+      raw_parameter('horizon', DOUBLE, double_value=30.0)], 'horizon given more than once'),
+    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0),
+      raw_parameter('initial_speed', STRING, string_value='fast'),
+      raw_parameter('horizon', DOUBLE, double_value=40.0)], 'initial_speed must be a double'),
+    ([raw_parameter('target_altitude', DOUBLE, double_value=float('nan')),
+      raw_parameter('initial_speed', DOUBLE, double_value=960.0),
+      raw_parameter('horizon', DOUBLE, double_value=40.0)], 'target_altitude must be finite'),
+    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0),
+      raw_parameter('initial_speed', DOUBLE, double_value=960.0),
+      raw_parameter('horizon', DOUBLE, double_value=-40.0)], 'horizon must be > 0'),
+    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
+      raw_parameter('nodes', INTEGER, integer_value=10 ** 9)], 'nodes must be in'),
+])
+def test_bad_requests_are_refused_and_publish_nothing(paper_plan, planner, parameters, field):
+    result, _, _ = paper_plan
+    _, tester = planner
+    tester.subscribe()
+    assert tester.spin_until(lambda: tester.trajectories)          # the latched plan
+    answer = tester.plan(parameters=parameters)
+    assert not answer.successful
+    assert answer.reason.startswith('invalid request: ') and field in answer.reason
+    tester.spin_until(lambda: len(tester.trajectories) > 1, timeout=0.5)
+    assert len(tester.trajectories) == 1
+    tester.subscribe()                                             # still the last good plan
+    assert tester.spin_until(lambda: tester.trajectories)
+    assert messages.matches(result.reason, tester.trajectories[-1])
+
+
+def test_failed_solve_is_refused_and_publishes_nothing(paper_plan, planner):
+    _, tester = planner
+    tester.subscribe()
+    assert tester.spin_until(lambda: tester.trajectories)
+    answer = tester.plan({**PAPER, 'target_altitude': 60000.0, 'nodes': 2000})
+    assert not answer.successful and answer.reason.startswith('plan failed (')
+    tester.spin_until(lambda: len(tester.trajectories) > 1, timeout=0.5)
+    assert len(tester.trajectories) == 1
+
+
+def test_parameters_take_effect_on_the_next_plan(paper_plan, planner):
+    _, tester = planner
+    assert tester.set_parameter(raw_parameter('nodes', INTEGER, integer_value=777)).successful
+    assert tester.set_parameter(raw_parameter('frame_id', STRING, string_value='earth')).successful
+    try:
+        result = tester.plan(PAPER)
+        assert result.successful, result.reason
+        assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+                                             for m in tester.trajectories))
+        assert tester.trajectories[-1].layout.dim[1].size == 778
+        assert tester.spin_until(lambda: tester.paths and
+                                 tester.paths[-1].header.frame_id == 'earth')
+        # A per-request override wins over the parameter, for that request only.
+        result = tester.plan({**PAPER, 'nodes': 500})
+        assert messages.parse_reason(result.reason)['nodes'] == '500'
+        assert tester.get_parameter('nodes').integer_value == 777
+    finally:
+        tester.set_parameter(raw_parameter('nodes', INTEGER, integer_value=10000))
+        tester.set_parameter(raw_parameter('frame_id', STRING, string_value='map'))
+
+
+@pytest.mark.parametrize('parameter', [
+    raw_parameter('nodes', INTEGER, integer_value=0),                  # descriptor range
+    raw_parameter('nodes', INTEGER, integer_value=10 ** 7),
+    raw_parameter('nodes', DOUBLE, double_value=100.0),                # declared type
+    raw_parameter('tolerance', DOUBLE, double_value=-1e-9),            # solver rule
+    raw_parameter('residual_tolerance', DOUBLE, double_value=float('nan')),
+    raw_parameter('initial_altitude', DOUBLE, double_value=float('inf')),
+    raw_parameter('max_iterations', INTEGER, integer_value=0),
+    raw_parameter('frame_id', STRING, string_value=''),
+])
+def test_invalid_parameter_values_are_refused(planner, parameter):
+    _, tester = planner
+    before = tester.get_parameter(parameter.name)
+    result = tester.set_parameter(parameter)
+    assert not result.successful and result.reason
+    assert tester.get_parameter(parameter.name) == before
+
+
+def test_parameters_answer_during_a_long_plan(planner):
+    """A 10^6-node plan in flight does not hold up the parameter services."""
+    _, tester = planner
+    plan = tester.call_async(plan_request({**PAPER, 'nodes': 1_000_000}))
+    tester.spin_until(lambda: False, timeout=0.3)          # let the solve start
+    parameters = tester.parameters.get_parameters(['nodes'])
+    assert tester.spin_until(parameters.done, timeout=30)
+    answered_first = not plan.done()
+    assert tester.wait(plan, timeout=120).result.successful
+    assert answered_first, 'get_parameters waited for the plan'
+
+
+def test_remapping_namespace_and_params_file(context):
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as stream:
+        stream.write('/**:\n  ros__parameters:\n    nodes: 321\n    frame_id: odom\n')
+    process = PlannerProcess('-r', '__ns:=/fleet', '-r', '__node:=planner_a',
+                             '--params-file', stream.name)
+    tester = PlannerClient(planner='/fleet/planner_a')
+    try:
+        tester.wait_for_planner()
+        assert tester.get_parameter('nodes').integer_value == 321
+        result = tester.plan(PAPER)
+        assert result.successful, result.reason
+        assert tester.spin_until(lambda: tester.paths and tester.trajectories)
+        assert tester.trajectories[-1].layout.dim[1].size == 322
+        assert tester.paths[-1].header.frame_id == 'odom'
+        status, _, err = process.interrupt()
+        assert status == 0 and 'Traceback' not in err, err
+    finally:
+        process.kill()
+        tester.node.destroy_node()
+        os.unlink(stream.name)
+
+
+def test_sigint_exits_cleanly(planner):
+    process, tester = planner
+    assert tester.plan(PAPER).successful
+    status, out, err = process.interrupt()
+    assert status == 0, err
+    assert 'Traceback' not in err + out
