@@ -5,7 +5,8 @@ the median wall time of ``solve_climb`` after warm-up; the same Newton with
 ``scipy.linalg.solve_banded`` linear steps (same discretisation, guess and
 stopping rule); ``scipy.integrate.solve_bvp`` on the continuous problem
 (tol 1e-8, for context); then N = 10^3 .. 10^6 with peak extra memory; and the
-cold start (first call after import) of this and of a fresh process.
+cold start (import + first solve) of a fresh process with an empty numba cache
+(compiles) and of a second one (loads the cache).
 
 Run: python benchmarks/bench_solver.py [--repeat 30]
 """
@@ -15,6 +16,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 
@@ -61,13 +63,14 @@ def bvp_paper_case():
 
 
 def cold_start_seconds():
-    """First solve in a fresh process, twice: (import + solve) seconds each time."""
-    env = dict(os.environ, PYTHONPATH=os.path.join(HERE, '..'))
-    runs = []
-    for _ in range(2):
-        out = subprocess.run([sys.executable, '-c', COLD_START], env=env, check=True,
-                             capture_output=True, text=True).stdout.split()
-        runs.append(float(out[0]))
+    """Import + first solve in two fresh processes sharing a new, empty numba cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, PYTHONPATH=os.path.join(HERE, '..'), NUMBA_CACHE_DIR=cache)
+        runs = []
+        for _ in range(2):
+            out = subprocess.run([sys.executable, '-c', COLD_START], env=env, check=True,
+                                 capture_output=True, text=True).stdout.split()
+            runs.append(float(out[0]))
     return runs
 
 
@@ -76,11 +79,10 @@ def main():
     parser.add_argument('--repeat', type=int, default=30)
     args = parser.parse_args()
 
-    started = time.perf_counter()
     from climb_planner import solve_climb
-    from climb_planner.solver import initial_guess
+    from climb_planner.solver import _starting_iterate, initial_guess
+    from climb_planner.model import PAPER_AIRCRAFT
     first = solve_climb(**PAPER)
-    cold = time.perf_counter() - started
     assert first.converged, first.message
 
     ours = median_time(lambda: solve_climb(**PAPER), args.repeat)
@@ -88,6 +90,12 @@ def main():
     banded_u, banded_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)
     banded = median_time(lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess),
                          max(5, args.repeat // 5))
+    nested = _starting_iterate(35000.0, 960.0, 40.0, 0.0, 0.0, 10000,
+                               PAPER_AIRCRAFT.kernel_constants(), 1e-10, 1e-10, 50)
+    _, nested_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, nested)
+    banded_nested = median_time(
+        lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, nested),
+        max(5, args.repeat // 5))
     bvp = median_time(bvp_paper_case, args.repeat)
     print('paper case (N = 10000), median of repeated solves after warm-up')
     print(f'  climb_planner sweep + Newton      {ours * 1e3:8.2f} ms  '
@@ -95,6 +103,9 @@ def main():
     print(f'  Newton + scipy solve_banded       {banded * 1e3:8.2f} ms  '
           f'({banded_iterations} Newton steps from the straight line)  '
           f'ratio {banded / ours:6.1f}x')
+    print(f'  the same, from our nested guess     {banded_nested * 1e3:8.2f} ms  '
+          f'({nested_iterations} Newton steps; guess not timed)  '
+          f'ratio {banded_nested / ours:6.1f}x')
     print(f'  scipy solve_bvp (continuous, 1e-8){bvp * 1e3:8.2f} ms  ratio {bvp / ours:6.1f}x')
     print(f'  gamma(0): sweep {first.gamma[0]:.12f}, banded {banded_u[1, 0]:.12f}, '
           f'solve_bvp {bvp_paper_case().sol(0.0)[1]:.12f} rad')
@@ -110,9 +121,9 @@ def main():
         print(f'  N = {nodes:8d}  {seconds * 1e3:9.2f} ms  {seconds / nodes * 1e9:6.1f} ns/node'
               f'  peak {peak / 2 ** 20:7.1f} MiB')
 
-    print(f'cold start in this process (import + first solve): {cold:.3f} s')
-    print('fresh processes (import + first solve), cache warm: '
-          + ', '.join(f'{s:.3f} s' for s in cold_start_seconds()))
+    compile_run, cached_run = cold_start_seconds()
+    print(f'cold start, import + first solve: {compile_run:.2f} s with an empty numba cache '
+          f'(compiles), {cached_run:.2f} s in the next process (loads the cache)')
 
 
 if __name__ == '__main__':
