@@ -80,8 +80,8 @@ def main():
     args = parser.parse_args()
 
     from climb_planner import solve_climb
-    from climb_planner.solver import _starting_iterate, initial_guess
     from climb_planner.model import PAPER_AIRCRAFT
+    from climb_planner.solver import _Problem, _starting_iterate, initial_guess
     first = solve_climb(**PAPER)
     assert first.converged, first.message
 
@@ -90,8 +90,9 @@ def main():
     banded_u, banded_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)
     banded = median_time(lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess),
                          max(5, args.repeat // 5))
-    nested = _starting_iterate(35000.0, 960.0, 40.0, 0.0, 0.0, 10000,
-                               PAPER_AIRCRAFT.kernel_constants(), 1e-10, 1e-10, 50)
+    problem = _Problem(35000.0, 960.0, 40.0, 0.0, 0.0, 0, PAPER_AIRCRAFT.kernel_constants(),
+                       1e-10, 1e-10, 50)
+    nested, _, _ = _starting_iterate(problem, 10000)
     _, nested_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, nested)
     banded_nested = median_time(
         lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, nested),

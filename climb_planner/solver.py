@@ -1,17 +1,23 @@
 """Newton's method with the paper's sweep for the climb two-point problem.
 
-The climb ODE (``model``) is discretised with forward Euler on N equal steps of
-d = horizon / N; Newton linearises the discrete system about the iterate (the
-paper's ``(a_kj)_n``, ``(g_k)_n``) and each linear system is solved by the sweep.
+The climb ODE (``model``) is discretised by a one-step scheme (``schemes``: the
+paper's forward Euler, or RK4) on N equal steps of d = horizon / N; Newton
+linearises the discrete system about the iterate (for Euler the paper's
+``(a_kj)_n``, ``(g_k)_n``) and each linear system is solved by the sweep.
 
 Convergence is judged in the max-norm relative to each state's scale
 ``scale_k = 1 + max_n |u_k(n)|`` (ft for h and x, rad for gamma, ft/s for V):
 
-- ``update``: ``max_k max_n |u_k(n) - u~_k(n)| / scale_k`` of the last Newton step;
-- ``residual``: ``max_k max_n |u_k(n+1) - u_k(n) - d f_k(u(n))| / scale_k``.
+- ``update``: ``max_k max_n |u_k(n) - u~_k(n)| / scale_k`` of the last full
+  Newton step;
+- ``residual``: ``max_k max_n |u_k(n+1) - Phi(u(n))_k| / scale_k`` (for Euler
+  ``Phi(u) = u + d f(u)``).
 
 The solve has converged when ``update <= tolerance`` and
-``residual <= residual_tolerance``.
+``residual <= residual_tolerance``. Newton is damped: a step that does not
+reduce the residual by at least SUFFICIENT_DECREASE times its length (and does
+not already meet residual_tolerance) is halved, down to MIN_STEP (then the solve
+has stalled).
 """
 
 from dataclasses import dataclass, field
@@ -20,18 +26,19 @@ import functools
 import math
 import numbers
 import time
+from typing import NamedTuple
 
 import numpy as np
 
 from ._jit import kernel
 from .model import AircraftParameters, PAPER_AIRCRAFT, STATE_NAMES
-from .schemes import euler_step
+from .schemes import euler_step, MARCHES, ORDERS, RK4, rk4_step, SCHEMES
 from .sweep import back_substitute, forward_step
 
-#: Working memory of a solve per node: u (4 doubles), sweep coefficients m, z
-#: (8) and t (1), 8 bytes each.
-BYTES_PER_NODE = 13 * 8
-#: Largest accepted ``nodes``: about 104 MB of working memory for the solver.
+#: Working memory of a solve per node: u and the previous iterate (8 doubles),
+#: sweep coefficients m, z (8) and t (1), 8 bytes each.
+BYTES_PER_NODE = 17 * 8
+#: Largest accepted ``nodes``: about 136 MB of working memory for the solver.
 MAX_NODES = 1_000_000
 #: Largest accepted ``max_iterations``.
 MAX_ITERATIONS_CAP = 1000
@@ -42,6 +49,18 @@ GUESS_MAX_GAMMA = 1.4
 #: steps a coarse grid has (``_starting_iterate``).
 NESTED_RATIO = 8
 NESTED_MIN_NODES = 100
+#: Damped Newton: a step of length lam is accepted when the residual falls to
+#: at most (1 - SUFFICIENT_DECREASE * lam) times the last one; otherwise lam is
+#: halved, down to MIN_STEP.
+SUFFICIENT_DECREASE = 0.2
+MIN_STEP = 2.0 ** -10
+#: A warm start is used when its relative residual is at most this: about what
+#: the coarse-grid guess reaches (so it saves Newton steps, not just the ladder).
+WARM_START_RESIDUAL = 1e-8
+#: gamma(0) [rad] range and resolution of the search for the highest reachable altitude.
+REACH_SEARCH = (-1.5, 1.5)
+REACH_SAMPLES = 31
+REACH_TOLERANCE = 1e-9
 
 # Outcomes of one pass over the nodes.
 _OK, _SINGULAR, _INVALID = 0, 1, 2
@@ -54,12 +73,14 @@ class ClimbStatus(str, Enum):
     MAX_ITERATIONS = 'max_iterations'
     SINGULAR = 'singular'
     DIVERGED = 'diverged'
+    STALLED = 'stalled'
+    UNREACHABLE = 'unreachable'
 
 
-# Kernel codes of the statuses (the kernels cannot return enums).
-_CONVERGED, _MAX_ITERATIONS, _SINGULAR_SWEEP, _DIVERGED = range(4)
+# Kernel codes of the statuses the Newton kernel returns (kernels cannot return enums).
 _STATUSES = (ClimbStatus.CONVERGED, ClimbStatus.MAX_ITERATIONS, ClimbStatus.SINGULAR,
-             ClimbStatus.DIVERGED)
+             ClimbStatus.DIVERGED, ClimbStatus.STALLED)
+_CONVERGED, _MAX_ITERATIONS, _SINGULAR_SWEEP, _DIVERGED, _STALLED = range(len(_STATUSES))
 
 MESSAGES = {
     ClimbStatus.CONVERGED: 'converged in {iterations} Newton iterations',
@@ -69,6 +90,11 @@ MESSAGES = {
                            'the linearised system does not determine the climb'),
     ClimbStatus.DIVERGED: ('Newton diverged at iteration {iterations}: non-finite state '
                            'or V <= 0 at step {step}'),
+    ClimbStatus.STALLED: ('Newton stalled at iteration {iterations}: no step along the '
+                          'Newton direction reduces the residual ({residual:.3g})'),
+    ClimbStatus.UNREACHABLE: ('target {target:.0f} ft is not reachable in {horizon:g} s from '
+                              '{speed:g} ft/s; highest reachable ~ {bound:.0f} ft '
+                              '(gamma(0) = {gamma0:.4f} rad)'),
 }
 
 
@@ -87,13 +113,22 @@ class ClimbSolution:
     message : str
         One line saying how the solve ended.
     iterations : int
-        Newton steps taken.
+        Newton steps taken on the requested grid.
+    coarse_iterations : int
+        Newton steps taken on the coarser grids behind the initial guess (0
+        after a warm start).
     residual, update : float
         Final relative residual and Newton update (see the module docstring).
     residual_history : tuple of float
-        Relative residual of the initial guess and of every iterate.
+        Relative residual of the initial guess and of every accepted iterate.
     solve_time_s : float
         Wall time of ``solve_climb`` [s].
+    scheme : str
+        'euler' or 'rk4'.
+    warm_start : bool
+        Whether Newton started from the caller's ``initial_guess``.
+    highest_reachable : float or None
+        When the solve failed: the highest h(t_f) [ft] any gamma(0) reaches.
     """
 
     t: np.ndarray
@@ -109,6 +144,10 @@ class ClimbSolution:
     update: float
     residual_history: tuple = field(default=())
     solve_time_s: float = 0.0
+    scheme: str = 'euler'
+    warm_start: bool = False
+    coarse_iterations: int = 0
+    highest_reachable: float = None
 
     @property
     def nodes(self):
@@ -144,6 +183,12 @@ def _integer(name, value, low, high):
     return int(value)
 
 
+def _choice(name, value, choices=tuple(SCHEMES)):
+    if value not in choices:
+        raise ValueError(f'{name} must be one of {", ".join(choices)}, got {value!r}')
+    return value
+
+
 #: The rule each input of ``solve_climb`` follows (shared with the ROS node).
 INPUT_RULES = {
     'target_altitude': _real,
@@ -155,11 +200,12 @@ INPUT_RULES = {
     'tolerance': _positive,
     'residual_tolerance': _positive,
     'max_iterations': functools.partial(_integer, low=1, high=MAX_ITERATIONS_CAP),
+    'scheme': _choice,
 }
 
 
 def check_input(name, value):
-    """Return ``value`` of input ``name`` normalised (float or int), or raise ValueError.
+    """Return ``value`` of input ``name`` normalised (float, int or str), or raise ValueError.
 
     The error names the input and the rule it breaks, e.g.
     ``initial_speed must be > 0, got -1.0``.
@@ -188,12 +234,30 @@ def initial_guess(target_altitude, initial_speed, horizon, initial_altitude, ini
     return u
 
 
+class _Problem(NamedTuple):
+    """A validated request, in the units of ``solve_climb``."""
+
+    target: float           # h_f [ft]
+    speed: float            # V0 [ft/s]
+    horizon: float          # t_f [s]
+    altitude: float         # h0 [ft]
+    x0: float               # [ft]
+    scheme: int             # kernel code, schemes.SCHEMES
+    constants: np.ndarray   # AircraftParameters.kernel_constants()
+    tolerance: float
+    residual_tolerance: float
+    max_iterations: int
+
+
 @kernel(inline=True)
-def _pass(u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
-    """Measure the Euler residual of u and, if asked, start the sweep about u.
+def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
+    """Measure the residual of u and, if asked, linearise about u and start the sweep.
 
     Parameters
     ----------
+    step : function
+        ``schemes.euler_step`` or ``schemes.rk4_step``: inlined, so each
+        kernel that calls ``_pass`` is compiled for one scheme.
     u : ndarray, shape (4, N + 1)
         The iterate.
     d : float
@@ -217,11 +281,10 @@ def _pass(u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     """
     big_n = u.shape[1] - 1
     u_n = np.empty(4)
-    f = np.empty(4)
-    jac = np.empty((4, 4))
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
+    scratch = np.empty((4, 4, 4))
     for k in range(4):
         residual[k] = 0.0
         size[k] = abs(u[k, big_n])
@@ -231,7 +294,7 @@ def _pass(u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
             size[k] = max(size[k], abs(u_n[k]))
         if not (u_n[2] > 0.0 and math.isfinite(u_n[0] + u_n[1] + u_n[2] + u_n[3])):
             return _INVALID, n
-        euler_step(u_n, d, constants, f, jac, phi, a, g, linearise)
+        step(u_n, d, constants, phi, a, g, linearise, scratch)
         for k in range(4):
             residual[k] = max(residual[k], abs(u[k, n + 1] - phi[k]))
         if linearise and not forward_step(n, a, g, h0, v0, x0, m, z):
@@ -244,19 +307,7 @@ def _pass(u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     return _OK, -1
 
 
-@kernel
-def _linearise(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` with the linearisation and the sweep's forward recursion."""
-    return _pass(u, d, constants, h0, v0, x0, m, z, residual, size, True)
-
-
-@kernel
-def _residual(u, d, constants, residual, size):
-    """``_pass`` measuring the residual only (no Jacobian, no sweep)."""
-    return _pass(u, d, constants, 0.0, 0.0, 0.0, u, u, residual, size, False)
-
-
-@kernel
+@kernel(inline=True)
 def _relative_max(values, size):
     """``max_k values[k] / (1 + size[k])``: the relative max-norm of the module docstring."""
     largest = 0.0
@@ -266,18 +317,64 @@ def _relative_max(values, size):
 
 
 @kernel
-def _newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_iterations,
-            m, z, history):
-    """Run Newton + sweep from the iterate u (overwritten with the last iterate).
+def _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass`` for forward Euler, linearising."""
+    return _pass(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+
+
+@kernel
+def _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass`` for forward Euler, residual only."""
+    return _pass(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
+@kernel
+def _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass`` for RK4, linearising."""
+    return _pass(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+
+
+@kernel
+def _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass`` for RK4, residual only."""
+    return _pass(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
+@kernel(inline=True)
+def _sweep_pass(scheme, linearise, u, d, constants, h0, v0, x0, m, z, residual, size):
+    """Call the ``_pass`` kernel compiled for this scheme and mode.
+
+    Each is compiled with both as constants: a flag tested inside the loop
+    over the nodes would cost a good part of the pass.
+    """
+    if scheme == RK4:
+        if linearise:
+            return _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
+        return _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
+    if linearise:
+        return _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
+    return _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
+
+
+@kernel
+def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance,
+            max_iterations, m, z, previous, history):
+    """Run damped Newton + sweep from the iterate u (overwritten with the last iterate).
 
     Parameters
     ----------
+    scheme : int
+        ``schemes.EULER`` or ``schemes.RK4``.
     u : ndarray, shape (4, N + 1)
-        Initial iterate; on return the last iterate.
+        Initial iterate; on return the last accepted iterate.
+    d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_iterations
+        The problem (see ``solve_climb``), d the step size [s].
     m, z : ndarray, shape (N + 1, 4)
         Scratch for the sweep coefficients.
+    previous : ndarray, shape (4, N + 1)
+        Scratch for the iterate before a step (the damping falls back on it).
     history : ndarray, shape (max_iterations + 2,)
-        Output: relative residual of each iterate measured.
+        Output: relative residual of each accepted iterate.
 
     Returns
     -------
@@ -286,39 +383,62 @@ def _newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_
         (relative, see the module docstring), number of ``history`` entries,
         and the step at which a singular or invalid state was met (-1: none).
     """
+    big_n = u.shape[1] - 1
     residual_k = np.empty(4)
     size_k = np.empty(4)
     change_k = np.empty(4)
     update = math.inf
+    accepted = math.inf     # residual of the last accepted iterate
+    step_length = 1.0
     iterations = 0
     count = 0
     while True:
-        if update <= tolerance:
+        if update <= tolerance and step_length == 1.0:
             # Only the residual can still be missing: check it alone first (no
             # Jacobian, no sweep); it usually ends the solve.
-            code, step = _residual(u, d, constants, residual_k, size_k)
+            code, step = _sweep_pass(scheme, False, u, d, constants, h0, v0, x0, m, z,
+                                     residual_k, size_k)
             residual = _relative_max(residual_k, size_k)
             if code == _OK and residual <= residual_tolerance:
                 history[count] = residual
                 return _CONVERGED, iterations, residual, update, count + 1, -1
-        code, step = _linearise(u, d, constants, h0, v0, x0, m, z, residual_k, size_k)
+        code, step = _sweep_pass(scheme, True, u, d, constants, h0, v0, x0, m, z, residual_k,
+                                 size_k)
+        residual = _relative_max(residual_k, size_k) if code != _INVALID else math.inf
+        if (iterations > 0 and residual > residual_tolerance
+                and residual > (1.0 - SUFFICIENT_DECREASE * step_length) * accepted):
+            # Damping: go back halfway towards the previous iterate.
+            if step_length <= MIN_STEP:
+                for k in range(4):
+                    for n in range(big_n + 1):
+                        u[k, n] = previous[k, n]
+                status = _DIVERGED if code == _INVALID else _STALLED
+                return status, iterations, accepted, update, count, step
+            step_length *= 0.5
+            for k in range(4):
+                for n in range(big_n + 1):
+                    u[k, n] = 0.5 * (u[k, n] + previous[k, n])
+            continue
         if code == _INVALID:
             return _DIVERGED, iterations, math.inf, update, count, step
-        residual = _relative_max(residual_k, size_k)
+        accepted = residual
         history[count] = residual
         count += 1
         if iterations == max_iterations:
             return _MAX_ITERATIONS, iterations, residual, update, count, -1
         if code == _SINGULAR:
             return _SINGULAR_SWEEP, iterations, residual, update, count, step
+        for k in range(4):
+            for n in range(big_n + 1):
+                previous[k, n] = u[k, n]
         back_substitute(m, z, h0, v0, x0, hf, u, change_k)
         update = _relative_max(change_k, size_k)
+        step_length = 1.0
         iterations += 1
 
 
-def _run_newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance,
-                max_iterations):
-    """Call the ``_newton`` kernel.
+def _run_newton(problem, u):
+    """Run the Newton kernel from u (overwritten).
 
     Returns
     -------
@@ -326,25 +446,33 @@ def _run_newton(u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance,
         Status, iterations, residual, update, residual history, step.
     """
     nodes = u.shape[1] - 1
-    history = np.empty(max_iterations + 2)
+    history = np.empty(problem.max_iterations + 2)
     status, iterations, residual, update, count, step = _newton(
-        u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_iterations,
-        np.empty((nodes + 1, 4)), np.empty((nodes + 1, 4)), history)
+        problem.scheme, u, problem.horizon / nodes, problem.constants, problem.altitude,
+        problem.speed, problem.x0, problem.target, problem.tolerance, problem.residual_tolerance,
+        problem.max_iterations, np.empty((nodes + 1, 4)), np.empty((nodes + 1, 4)),
+        np.empty_like(u), history)
     return (_STATUSES[status], int(iterations), float(residual), float(update),
             tuple(history[:count].tolist()), int(step))
 
 
-def _starting_iterate(hf, v0, tf, h0, x0, nodes, constants, tolerance, residual_tolerance,
-                      max_iterations):
+def _starting_iterate(problem, nodes):
     """Return the initial guess for Newton on ``nodes`` steps, from coarser grids.
 
     Grids ``nodes // NESTED_RATIO**k`` (k = 1, 2, ..., as long as they have at
     least NESTED_MIN_NODES steps) are solved from the coarsest up. The
     coarsest starts from the straight-line climb of ``initial_guess``; the
     next from the coarsest, interpolated; every further grid from the
-    Richardson extrapolation of the two grids below it, which removes the O(d)
-    Euler error. The fine grid then needs about two Newton steps. A coarse
-    solve that fails restarts the ladder from the straight line.
+    Richardson extrapolation of the two grids below it, which removes the
+    leading O(d^p) error of the scheme. The fine grid then needs about two
+    Newton steps. A coarse solve that fails restarts the ladder from the
+    straight line.
+
+    Returns
+    -------
+    (ndarray of shape (4, nodes + 1), bool, int)
+        The guess, False when a coarse solve failed, and the Newton steps
+        taken on the coarse grids.
     """
     grids = []
     coarse_nodes = nodes // NESTED_RATIO
@@ -352,25 +480,31 @@ def _starting_iterate(hf, v0, tf, h0, x0, nodes, constants, tolerance, residual_
         grids.insert(0, coarse_nodes)
         coarse_nodes //= NESTED_RATIO
     solved = []     # up to two converged (nodes, u) of the grids below
+    all_converged = True
+    coarse_iterations = 0
     for grid in grids + [nodes]:
         if len(solved) == 2:
-            u = _extrapolate(solved[0], solved[1], grid)
+            u = _extrapolate(solved[0], solved[1], grid, ORDERS[problem.scheme])
         elif solved:
             u = resample(solved[0][1], grid)
         else:
-            u = initial_guess(hf, v0, tf, h0, x0, grid)
+            u = initial_guess(problem.target, problem.speed, problem.horizon,
+                              problem.altitude, problem.x0, grid)
         if grid == nodes:
-            return u
-        status = _run_newton(u, tf / grid, constants, h0, v0, x0, hf, tolerance,
-                             residual_tolerance, max_iterations)[0]
-        solved = (solved + [(grid, u)])[-2:] if status is ClimbStatus.CONVERGED else []
+            return u, all_converged, coarse_iterations
+        status, iterations = _run_newton(problem, u)[:2]
+        coarse_iterations += iterations
+        if status is ClimbStatus.CONVERGED:
+            solved = (solved + [(grid, u)])[-2:]
+        else:
+            solved, all_converged = [], False
 
 
-def _extrapolate(coarser, coarse, nodes):
-    """Richardson-extrapolate two Euler solutions to the grid of ``nodes`` steps.
+def _extrapolate(coarser, coarse, nodes, order):
+    """Richardson-extrapolate two solutions of an order-p scheme to ``nodes`` steps.
 
-    The Euler solution on step d is u*(t) + c(t) d + O(d^2); from two grids
-    (nodes n2 < n1) ``u1 + (d - d1) / (d2 - d1) (u2 - u1)`` cancels the c(t) d term.
+    The solution on step d is u*(t) + c(t) d^p + ...; from two grids (nodes
+    n2 < n1) ``u1 + (d^p - d1^p) / (d2^p - d1^p) (u2 - u1)`` cancels the c(t) d^p term.
 
     Parameters
     ----------
@@ -378,9 +512,11 @@ def _extrapolate(coarser, coarse, nodes):
         The two solutions, with their numbers of steps n2 < n1.
     nodes : int
         Steps of the grid to extrapolate to.
+    order : int
+        p, the order of the scheme.
     """
     (n2, u2), (n1, u1) = coarser, coarse
-    weight = (1.0 / nodes - 1.0 / n1) / (1.0 / n2 - 1.0 / n1)
+    weight = (nodes ** -order - n1 ** -order) / (n2 ** -order - n1 ** -order)
     return resample(u1 + weight * (resample(u2, n1) - u1), nodes)
 
 
@@ -405,10 +541,69 @@ def resample(u, nodes):
     return np.take(u, left, axis=1) * (1.0 - weight) + np.take(u, left + 1, axis=1) * weight
 
 
+def _relative_residual(problem, u):
+    """Return the relative residual of u (module docstring); inf when u is not valid."""
+    residual, size = np.empty(4), np.empty(4)
+    check = _residual_rk4 if problem.scheme == RK4 else _residual_euler
+    code, _ = check(u, problem.horizon / (u.shape[1] - 1), problem.constants, problem.altitude,
+                    problem.speed, problem.x0, u.T, u.T, residual, size)
+    return float(np.max(residual / (1.0 + size))) if code == _OK else math.inf
+
+
+def _warm_start(problem, previous, nodes):
+    """Map a previous plan onto this problem: same shape in t / t_f, endpoints moved.
+
+    h is shifted by a linear ramp so that h(0) = h0 and h(t_f) = h_f, V and x by
+    constants so that V(0) = V0 and x(0) = x0; gamma is kept.
+    """
+    old = np.array([previous.h, previous.gamma, previous.V, previous.x], dtype=float)
+    u = resample(old, nodes)
+    s = np.linspace(0.0, 1.0, nodes + 1)
+    u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
+    u[2] += problem.speed - u[2, 0]
+    u[3] += problem.x0 - u[3, 0]
+    return u
+
+
+def highest_reachable(problem, nodes):
+    """Return the highest h(t_f) [ft] of the discrete climb over gamma(0), and that gamma(0).
+
+    h(t_f) as a function of gamma(0) (a forward march of the scheme from h0,
+    V0, x0) rises to one maximum and falls: sampled on REACH_SAMPLES points of
+    REACH_SEARCH, then refined by golden-section search around the best sample
+    to REACH_TOLERANCE rad.
+    """
+    d = problem.horizon / nodes
+
+    march = MARCHES[problem.scheme]
+
+    def final_altitude(gamma0):
+        return march(gamma0, problem.altitude, problem.speed, problem.x0, d, nodes,
+                     problem.constants)
+
+    grid = np.linspace(*REACH_SEARCH, REACH_SAMPLES)
+    best = int(np.argmax([final_altitude(g0) for g0 in grid]))
+    low, high = grid[max(best - 1, 0)], grid[min(best + 1, REACH_SAMPLES - 1)]
+    inverse_golden = (math.sqrt(5.0) - 1.0) / 2.0
+    left, right = high - inverse_golden * (high - low), low + inverse_golden * (high - low)
+    f_left, f_right = final_altitude(left), final_altitude(right)
+    while high - low > REACH_TOLERANCE:
+        if f_left < f_right:
+            low, left, f_left = left, right, f_right
+            right = low + inverse_golden * (high - low)
+            f_right = final_altitude(right)
+        else:
+            high, right, f_right = right, left, f_left
+            left = high - inverse_golden * (high - low)
+            f_left = final_altitude(left)
+    gamma0 = 0.5 * (low + high)
+    return final_altitude(gamma0), gamma0
+
+
 def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0,
                 initial_x=0.0, nodes=10000, tolerance=1e-10, residual_tolerance=1e-10,
-                max_iterations=50, aircraft=None):
-    """Plan a climb: solve the paper's discrete two-point problem by Newton + sweep.
+                max_iterations=50, scheme='euler', aircraft=None, initial_guess=None):
+    """Plan a climb: solve the discrete two-point problem by damped Newton + sweep.
 
     Boundary conditions: h(0) = initial_altitude, V(0) = initial_speed,
     x(0) = initial_x, h(horizon) = target_altitude; gamma(0) is found.
@@ -424,20 +619,29 @@ def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0
     initial_altitude, initial_x : float
         h(0) and x(0) [ft].
     nodes : int
-        Number of Euler steps N, 2 <= N <= MAX_NODES.
+        Number of steps N, 2 <= N <= MAX_NODES.
     tolerance, residual_tolerance : float
         Relative max-norm bounds on the Newton update and the discrete
         residual (module docstring), > 0.
     max_iterations : int
         Newton steps allowed, 1 <= max_iterations <= MAX_ITERATIONS_CAP.
+    scheme : {'euler', 'rk4'}
+        The paper's forward Euler (first order) or classical Runge-Kutta
+        (fourth order), both solved by the same sweep.
     aircraft : AircraftParameters, optional
         Model constants; the paper's by default.
+    initial_guess : ClimbSolution, optional
+        A previous plan to start from (a warm start): it is mapped onto this
+        grid and boundary values (``_warm_start``) and used when its residual
+        is at most WARM_START_RESIDUAL (a repeated or nearly repeated request);
+        otherwise, or if Newton fails from it, the default guess is used.
 
     Returns
     -------
     ClimbSolution
         ``converged`` False with a ``status`` and ``message`` when Newton does
-        not converge, meets a singular sweep or diverges.
+        not converge, meets a singular sweep, diverges or stalls, or the target
+        is above the highest altitude any gamma(0) reaches ('unreachable').
 
     Raises
     ------
@@ -445,29 +649,60 @@ def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0
         On invalid input, naming the argument and the rule it breaks.
     """
     started = time.perf_counter()
-    hf = check_input('target_altitude', target_altitude)
-    v0 = check_input('initial_speed', initial_speed)
-    tf = check_input('horizon', horizon)
-    h0 = check_input('initial_altitude', initial_altitude)
-    x0 = check_input('initial_x', initial_x)
-    nodes = check_input('nodes', nodes)
-    tolerance = check_input('tolerance', tolerance)
-    residual_tolerance = check_input('residual_tolerance', residual_tolerance)
-    max_iterations = check_input('max_iterations', max_iterations)
     if aircraft is None:
         aircraft = PAPER_AIRCRAFT
     elif not isinstance(aircraft, AircraftParameters):
         raise ValueError(f'aircraft must be an AircraftParameters, got {type(aircraft).__name__}')
+    if initial_guess is not None and not isinstance(initial_guess, ClimbSolution):
+        raise ValueError('initial_guess must be a ClimbSolution, got '
+                         f'{type(initial_guess).__name__}')
+    problem = _Problem(
+        target=check_input('target_altitude', target_altitude),
+        speed=check_input('initial_speed', initial_speed),
+        horizon=check_input('horizon', horizon),
+        altitude=check_input('initial_altitude', initial_altitude),
+        x0=check_input('initial_x', initial_x),
+        scheme=SCHEMES[check_input('scheme', scheme)],
+        constants=aircraft.kernel_constants(),
+        tolerance=check_input('tolerance', tolerance),
+        residual_tolerance=check_input('residual_tolerance', residual_tolerance),
+        max_iterations=check_input('max_iterations', max_iterations))
+    nodes = check_input('nodes', nodes)
 
-    constants = aircraft.kernel_constants()
-    u = _starting_iterate(hf, v0, tf, h0, x0, nodes, constants, tolerance, residual_tolerance,
-                          max_iterations)
-    status, iterations, residual, update, history, step = _run_newton(
-        u, tf / nodes, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_iterations)
-    message = MESSAGES[status].format(iterations=iterations, step=step, update=update,
-                                      residual=residual)
+    outcome = None
+    if initial_guess is not None:
+        u = _warm_start(problem, initial_guess, nodes)
+        if _relative_residual(problem, u) <= WARM_START_RESIDUAL:
+            outcome = _run_newton(problem, u)
+            if outcome[0] is not ClimbStatus.CONVERGED:
+                outcome = None
+    warm = outcome is not None
+    bound = None
+    coarse_iterations = 0
+    if outcome is None:
+        u, coarse_converged, coarse_iterations = _starting_iterate(problem, nodes)
+        if not coarse_converged:
+            # A coarse grid failed: the target may be out of reach; find out first.
+            bound = highest_reachable(problem, nodes)
+        if bound is None or problem.target <= bound[0]:
+            outcome = _run_newton(problem, u)
+    if outcome is not None and outcome[0] is not ClimbStatus.CONVERGED and bound is None:
+        bound = highest_reachable(problem, nodes)
+    if outcome is None or (outcome[0] is not ClimbStatus.CONVERGED
+                           and problem.target > bound[0]):
+        status, iterations, residual, update, history, step = (
+            ClimbStatus.UNREACHABLE, 0 if outcome is None else outcome[1], math.inf, math.inf,
+            () if outcome is None else outcome[4], -1)
+    else:
+        status, iterations, residual, update, history, step = outcome
+    message = MESSAGES[status].format(
+        iterations=iterations, step=step, update=update, residual=residual,
+        target=problem.target, horizon=problem.horizon, speed=problem.speed,
+        bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan)
     return ClimbSolution(
-        t=np.linspace(0.0, tf, nodes + 1), h=u[0], gamma=u[1], V=u[2], x=u[3],
+        t=np.linspace(0.0, problem.horizon, nodes + 1), h=u[0], gamma=u[1], V=u[2], x=u[3],
         converged=status is ClimbStatus.CONVERGED, status=status, message=message,
         iterations=iterations, residual=residual, update=update,
-        residual_history=history, solve_time_s=time.perf_counter() - started)
+        residual_history=history, solve_time_s=time.perf_counter() - started,
+        scheme=scheme, warm_start=warm, coarse_iterations=coarse_iterations,
+        highest_reachable=None if bound is None else bound[0])

@@ -203,3 +203,11 @@ def banded_newton(target, v0, horizon, nodes, guess, h0=0.0, x0=0.0, tolerance=1
         update = np.max(np.max(np.abs(new - u), axis=1) / scale)
         u = new
     return u, max_iterations
+
+
+def euler_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
+    """Return max over gamma(0) of h(t_f) of the Euler recursion (bounded Brent), and gamma(0)."""
+    result = optimize.minimize_scalar(
+        lambda g0: -euler_final_state(g0, h0, v0, x0, horizon, nodes)[0], bounds=(0.5, 1.55),
+        method='bounded', options={'xatol': 1e-10})
+    return -result.fun, result.x
