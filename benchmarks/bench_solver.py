@@ -81,12 +81,12 @@ def main():
 
     from climb_planner import solve_climb
     from climb_planner.model import PAPER_AIRCRAFT
-    from climb_planner.solver import _Problem, _starting_iterate, initial_guess
+    from climb_planner.solver import _Problem, _starting_iterate, straight_line_guess
     first = solve_climb(**PAPER)
     assert first.converged, first.message
 
     ours = median_time(lambda: solve_climb(**PAPER), args.repeat)
-    guess = initial_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 10000)
+    guess = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 10000)
     banded_u, banded_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)
     banded = median_time(lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess),
                          max(5, args.repeat // 5))

@@ -6,10 +6,11 @@ Exit status: 0 when the plan converged, 1 when it did not, 2 on invalid input
 
 import argparse
 import csv
+import dataclasses
 import json
 import sys
 
-from .model import STATE_NAMES, STATE_UNITS
+from .model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
 from .solver import solve_climb
 
 #: Options shared by both commands: (flag, type, help). They map to
@@ -24,6 +25,7 @@ PROBLEM_OPTIONS = (
     ('--tolerance', float, 'relative Newton update bound (default 1e-10)'),
     ('--residual-tolerance', float, 'relative residual bound (default 1e-10)'),
     ('--max-iterations', int, 'Newton steps allowed (default 50)'),
+    ('--scheme', str, "'euler' (the paper's, default) or 'rk4'"),
 )
 REQUIRED = ('target_altitude', 'initial_speed', 'horizon')
 
@@ -51,6 +53,10 @@ def build_parser():
                              help='print one JSON object instead of text')
         command.add_argument('--csv', metavar='PATH', help='write t,h,gamma,V,x to PATH')
         command.add_argument('--plot', metavar='PATH', help='write a PNG of h, gamma, V, x vs t')
+    solve.add_argument('--aircraft', metavar='NAME=VALUE', action='append', default=[],
+                       help="change a constant of the paper's aircraft (repeatable): "
+                       + '; '.join(f'{name} = {value:g}: {AIRCRAFT_DESCRIPTIONS[name]}'
+                                   for name, value in PAPER_AIRCRAFT.as_dict().items()))
     call.add_argument('--timeout', type=float, default=30.0,
                       help='seconds to wait for the service and the trajectory (default 30)')
     call.add_argument('--node', default='/climb_planner',
@@ -69,6 +75,26 @@ def problem_arguments(args):
     return {name: value for name, value in given.items() if value is not None}
 
 
+def aircraft_argument(assignments):
+    """Return the AircraftParameters of ``--aircraft NAME=VALUE`` options (None: the paper's)."""
+    if not assignments:
+        return None
+    changes = {}
+    for assignment in assignments:
+        name, _, value = assignment.partition('=')
+        if name not in AIRCRAFT_DESCRIPTIONS:
+            raise UsageError(f'--aircraft: unknown constant {name!r}; expected one of '
+                             + ', '.join(AIRCRAFT_DESCRIPTIONS))
+        try:
+            changes[name] = float(value)
+        except ValueError:
+            raise UsageError(f'--aircraft {name}: not a number: {value!r}') from None
+    try:
+        return dataclasses.replace(PAPER_AIRCRAFT, **changes)
+    except ValueError as error:
+        raise UsageError(f'--aircraft {error}') from None
+
+
 def summary(solution):
     """Return the JSON-ready summary of a ClimbSolution (units in ``units``)."""
     return {
@@ -80,6 +106,7 @@ def summary(solution):
         'update': solution.update,
         'solve_time_s': solution.solve_time_s,
         'nodes': solution.nodes,
+        'scheme': solution.scheme,
         'horizon': float(solution.t[-1]),
         'initial': solution.state(0),
         'final': solution.state(-1),
@@ -142,7 +169,8 @@ def report(solution, args):
 
 def _solve(args):
     try:
-        solution = solve_climb(**problem_arguments(args))
+        solution = solve_climb(**problem_arguments(args),
+                               aircraft=aircraft_argument(args.aircraft))
     except ValueError as error:
         raise UsageError(str(error)) from None
     return report(solution, args)

@@ -21,10 +21,13 @@ class CallError(RuntimeError):
 
 
 def plan_request(inputs):
-    """Return a SetParametersAtomically request carrying ``inputs`` (name -> int or float)."""
+    """Return a SetParametersAtomically request carrying ``inputs`` (name -> int, float, str)."""
     request = SetParametersAtomically.Request()
     for name, value in inputs.items():
-        if isinstance(value, int):
+        if isinstance(value, str):
+            parameter_value = ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                             string_value=value)
+        elif isinstance(value, int):
             parameter_value = ParameterValue(type=ParameterType.PARAMETER_INTEGER,
                                              integer_value=value)
         else:

@@ -41,6 +41,7 @@ REQUEST_FIELDS = {
     'tolerance': 'double',
     'residual_tolerance': 'double',
     'max_iterations': 'integer',
+    'scheme': 'string',              # 'euler' or 'rk4'
 }
 FIELD_UNITS = {'target_altitude': 'ft', 'initial_speed': 'ft/s', 'horizon': 's',
                'initial_altitude': 'ft', 'initial_x': 'ft'}
@@ -54,13 +55,16 @@ class RequestError(ValueError):
 
 
 def _value_of(parameter, kind):
-    """Return the Python value of a request parameter of kind 'double' or 'integer'."""
+    """Return the Python value of a request parameter of kind 'double', 'integer' or 'string'."""
     value = parameter.value
-    if value.type == ParameterType.PARAMETER_INTEGER:
+    if value.type == ParameterType.PARAMETER_STRING and kind == 'string':
+        return value.string_value
+    if value.type == ParameterType.PARAMETER_INTEGER and kind != 'string':
         return value.integer_value          # accepted where a double is expected
     if value.type == ParameterType.PARAMETER_DOUBLE and kind == 'double':
         return value.double_value
-    expected = 'a double or an integer' if kind == 'double' else 'an integer'
+    expected = {'double': 'a double or an integer', 'integer': 'an integer',
+                'string': 'a string'}[kind]
     got = _TYPE_NAMES.get(value.type, f'unknown type {value.type}')
     raise RequestError(f'{parameter.name} must be {expected}, got {got}')
 
@@ -175,7 +179,10 @@ def plan_reason(plan_number, stamp, solution):
     return (f'converged plan={plan_number} stamp={stamp_text(stamp)} '
             f'iterations={solution.iterations} residual={solution.residual:.3e} '
             f'update={solution.update:.3e} solve_time_s={solution.solve_time_s:.6f} '
-            f'nodes={solution.nodes}; final at t={float(solution.t[-1])!r} s: '
+            f'nodes={solution.nodes} scheme={solution.scheme} '
+            f'warm_start={"yes" if solution.warm_start else "no"} '
+            f'coarse_iterations={solution.coarse_iterations}; '
+            f'final at t={float(solution.t[-1])!r} s: '
             f"gamma={final['gamma']!r} rad, V={final['V']!r} ft/s, x={final['x']!r} ft")
 
 
@@ -200,7 +207,9 @@ def solution_from_messages(reason, trajectory):
         converged=True, status=ClimbStatus.CONVERGED,
         message=f"converged in {fields['iterations']} Newton iterations",
         iterations=int(fields['iterations']), residual=float(fields['residual']),
-        update=float(fields['update']), solve_time_s=float(fields['solve_time_s']), **arrays)
+        update=float(fields['update']), solve_time_s=float(fields['solve_time_s']),
+        scheme=fields['scheme'], warm_start=fields['warm_start'] == 'yes',
+        coarse_iterations=int(fields['coarse_iterations']), **arrays)
 
 
 def matches(reason, trajectory):

@@ -96,6 +96,23 @@ class AircraftParameters:
 
 PAPER_AIRCRAFT = AircraftParameters()
 
+#: What each constant is, with its unit (for parameter descriptions and --help).
+AIRCRAFT_DESCRIPTIONS = {
+    'mass': 'm_f, mass as the paper uses it in the equations of motion (> 0)',
+    'wing_area': 'S_f [ft^2] (> 0)',
+    'angle_of_attack': 'a [deg], the argument of the C_L and C_D polynomials',
+    'thrust_angle': 'e3 [rad], angle of the thrust to the velocity',
+    'gravity': 'g [ft/s^2] (> 0)',
+    'sea_level_density': 'rho0 [slug/ft^3] (> 0)',
+    'density_scale_height': 'B9 [ft] in rho = rho0 exp(-h / B9) (> 0)',
+    'lift_a2': 'C_L coefficient of a^2 [1/deg^2]',
+    'lift_a1': 'C_L coefficient of a [1/deg]',
+    'lift_a0': 'C_L constant term',
+    'drag_a2': 'C_D coefficient of a^2 [1/deg^2]',
+    'drag_a1': 'C_D coefficient of a [1/deg]',
+    'drag_a0': 'C_D constant term',
+}
+
 
 @kernel(inline=True)
 def rhs_and_jacobian(h, gamma, V, constants, f, jac, with_jacobian):

@@ -4,6 +4,10 @@ Plans run one at a time in their own callback group; the parameter services
 (what ``ros2 param`` calls) run in the default group on other executor threads,
 so they answer during a long solve (the solver releases the GIL).
 
+The node keeps its last converged plan and offers it to the solver as a warm
+start (``warm_start`` parameter) when the scheme and aircraft are unchanged;
+the solver uses it when it is close enough to help (a repeated request).
+
 A plan publishes ~/trajectory, then answers; ~/path (thousands of Python
 message objects, tens of ms to build) is built and published right after the
 answer by a callback of its own, so it does not delay the response. If plans
@@ -24,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64MultiArray
 
 from . import messages
+from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 from .solver import check_input, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
 
 #: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
@@ -44,7 +49,13 @@ SOLVER_PARAMETERS = {
                                                        step=1)]}),
     'initial_altitude': (0.0, 'h(0) [ft] when a request does not give it; finite', {}),
     'initial_x': (0.0, 'x(0) [ft] when a request does not give it; finite', {}),
+    'scheme': ('euler', "time stepping: 'euler' (the paper's, first order) or 'rk4' "
+               '(fourth order; ~200 nodes reach 1e-9 rad)', {}),
 }
+#: The aircraft model's constants, as parameters ``aircraft.<name>`` (paper defaults).
+AIRCRAFT_PREFIX = 'aircraft.'
+AIRCRAFT_PARAMETERS = {AIRCRAFT_PREFIX + name: (float(value), AIRCRAFT_DESCRIPTIONS[name], {})
+                       for name, value in PAPER_AIRCRAFT.as_dict().items()}
 #: Parameters of the node's outputs.
 OUTPUT_PARAMETERS = {
     'frame_id': ('map', 'header.frame_id of ~/path and its poses; not empty', {}),
@@ -52,6 +63,8 @@ OUTPUT_PARAMETERS = {
                        'ends kept (~/trajectory always has every sample)',
                        {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES + 1,
                                                        step=1)]}),
+    'warm_start': (True, 'start Newton from the last plan when that helps (same scheme and '
+                   'aircraft, a nearly repeated request)', {}),
 }
 
 
@@ -60,7 +73,7 @@ class ClimbPlannerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('climb_planner', **kwargs)
-        declared = {**SOLVER_PARAMETERS, **OUTPUT_PARAMETERS}
+        declared = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}
         for name, (default, description, ranges) in declared.items():
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
@@ -68,6 +81,7 @@ class ClimbPlannerNode(Node):
         self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED)
         self._path = self.create_publisher(Path, '~/path', LATCHED)
         self._plans = 0
+        self._last_plan = None         # (solution, aircraft) of the last converged plan
         self._pending_path = None      # (solution, stamp, frame_id, max_poses) to publish
         self._path_lock = threading.Lock()
         self._path_trigger = self.create_guard_condition(
@@ -78,16 +92,31 @@ class ClimbPlannerNode(Node):
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
 
+    def _aircraft(self, changes=None):
+        """Return the AircraftParameters of the aircraft.* parameters, with ``changes``."""
+        values = {name[len(AIRCRAFT_PREFIX):]: self.get_parameter(name).value
+                  for name in AIRCRAFT_PARAMETERS}
+        values.update(changes or {})
+        return AircraftParameters(**values)
+
     def _check_parameters(self, parameters):
         """Refuse a parameter value that breaks its rule (rclpy checks types and ranges)."""
-        for parameter in parameters:
-            try:
+        aircraft_changes = {}
+        try:
+            for parameter in parameters:
                 if parameter.name in SOLVER_PARAMETERS:
                     check_input(parameter.name, parameter.value)
+                elif parameter.name in AIRCRAFT_PARAMETERS:
+                    aircraft_changes[parameter.name[len(AIRCRAFT_PREFIX):]] = parameter.value
                 elif parameter.name == 'frame_id' and not parameter.value:
                     raise ValueError('frame_id must not be empty')
-            except ValueError as error:
-                return SetParametersResult(successful=False, reason=str(error))
+            if aircraft_changes:
+                try:
+                    self._aircraft(aircraft_changes)
+                except ValueError as error:
+                    raise ValueError(AIRCRAFT_PREFIX + str(error)) from None
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
     def _plan(self, request, response):
@@ -95,7 +124,13 @@ class ClimbPlannerNode(Node):
         try:
             settings = {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS}
             settings.update(messages.parse_plan_request(request.parameters))
-            solution = solve_climb(**settings)
+            aircraft = self._aircraft()
+            guess = None
+            if self.get_parameter('warm_start').value and self._last_plan is not None:
+                last, last_aircraft = self._last_plan
+                if last.scheme == settings['scheme'] and last_aircraft == aircraft:
+                    guess = last
+            solution = solve_climb(**settings, aircraft=aircraft, initial_guess=guess)
             if not solution.converged:
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
@@ -109,6 +144,7 @@ class ClimbPlannerNode(Node):
             return self._answer(response, False,
                                 f'internal error: {type(error).__name__}: {error}')
         self._plans += 1
+        self._last_plan = (solution, aircraft)
         self._trajectory.publish(trajectory)
         with self._path_lock:
             self._pending_path = path_request

@@ -213,7 +213,8 @@ def check_input(name, value):
     return INPUT_RULES[name](name, value)
 
 
-def initial_guess(target_altitude, initial_speed, horizon, initial_altitude, initial_x, nodes):
+def straight_line_guess(target_altitude, initial_speed, horizon, initial_altitude, initial_x,
+                        nodes):
     """Straight-line climb at constant speed: the guess Newton starts from.
 
     Returns
@@ -461,7 +462,7 @@ def _starting_iterate(problem, nodes):
 
     Grids ``nodes // NESTED_RATIO**k`` (k = 1, 2, ..., as long as they have at
     least NESTED_MIN_NODES steps) are solved from the coarsest up. The
-    coarsest starts from the straight-line climb of ``initial_guess``; the
+    coarsest starts from ``straight_line_guess``; the
     next from the coarsest, interpolated; every further grid from the
     Richardson extrapolation of the two grids below it, which removes the
     leading O(d^p) error of the scheme. The fine grid then needs about two
@@ -488,8 +489,8 @@ def _starting_iterate(problem, nodes):
         elif solved:
             u = resample(solved[0][1], grid)
         else:
-            u = initial_guess(problem.target, problem.speed, problem.horizon,
-                              problem.altitude, problem.x0, grid)
+            u = straight_line_guess(problem.target, problem.speed, problem.horizon,
+                                    problem.altitude, problem.x0, grid)
         if grid == nodes:
             return u, all_converged, coarse_iterations
         status, iterations = _run_newton(problem, u)[:2]

@@ -24,6 +24,10 @@ HARD_CASES = [
 ]
 
 
+def case_id(case):
+    return 'hf={:g} V0={:g} tf={:g} h0={:g}'.format(*case)
+
+
 def step_map(step, u, d=0.2):
     """Phi(u), A and g of a scheme's step at one state."""
     phi, a, g = np.empty(4), np.empty((4, 4)), np.empty(4)
@@ -52,8 +56,8 @@ def test_rk4_step_is_the_classical_runge_kutta_step():
     k2 = f(u + d / 2 * k1)
     k3 = f(u + d / 2 * k2)
     k4 = f(u + d * k3)
-    np.testing.assert_allclose(step_map(rk4_step, u, d)[0], u + d / 6 * (k1 + 2 * k2 + 2 * k3 + k4),
-                               rtol=1e-14)
+    expected = u + d / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(step_map(rk4_step, u, d)[0], expected, rtol=1e-14)
 
 
 def test_rk4_linearisation_is_solved_by_the_unchanged_sweep():
@@ -68,7 +72,7 @@ def test_rk4_linearisation_is_solved_by_the_unchanged_sweep():
                                rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize('case', RK4_CASES, ids=lambda c: 'hf={:g} V0={:g} tf={:g} h0={:g}'.format(*c))
+@pytest.mark.parametrize('case', RK4_CASES, ids=case_id)
 def test_rk4_with_200_nodes_matches_the_continuous_solution(case):
     target, speed, horizon, altitude = case
     gamma_true, final_true = references.continuous_shooting(target, speed, horizon, h0=altitude)
@@ -89,7 +93,7 @@ def test_rk4_is_fourth_order():
     assert all(3.7 < order < 4.3 for order in orders), (errors, orders)
 
 
-@pytest.mark.parametrize('case', HARD_CASES, ids=lambda c: 'hf={:g} V0={:g} tf={:g} h0={:g}'.format(*c))
+@pytest.mark.parametrize('case', HARD_CASES, ids=case_id)
 def test_hard_cases_converge_from_the_default_guess(case):
     target, speed, horizon, altitude = case
     solution = solve_climb(target, speed, horizon, initial_altitude=altitude)
@@ -107,7 +111,8 @@ def test_unreachable_targets_say_so_with_the_bound(target, speed, scheme, nodes)
     solution = solve_climb(target, speed, 40.0, scheme=scheme, nodes=nodes)
     assert not solution.converged
     assert solution.status is ClimbStatus.UNREACHABLE
-    assert f'target {target:.0f} ft is not reachable in 40 s from {speed:g} ft/s' in solution.message
+    said = f'target {target:.0f} ft is not reachable in 40 s from {speed:g} ft/s'
+    assert said in solution.message
     assert f'highest reachable ~ {solution.highest_reachable:.0f} ft' in solution.message
     assert solution.highest_reachable < target
     assert solution.iterations <= 10            # found out quickly, not after 50 iterations

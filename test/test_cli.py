@@ -1,12 +1,13 @@
 """The climb_planner command line: solve offline, and call a running node."""
 
 import csv
+import dataclasses
 import json
 import shutil
 import subprocess
 import sys
 
-from climb_planner import solve_climb
+from climb_planner import PAPER_AIRCRAFT, solve_climb
 import numpy as np
 import pytest
 from rosnode import PlannerProcess
@@ -95,3 +96,24 @@ def test_call_without_a_node_times_out_cleanly():
     done = run('call', *PAPER_ARGS, '--node', '/nobody_here', '--timeout', '1')
     assert done.returncode == 1
     assert 'not available' in done.stderr and 'Traceback' not in done.stderr
+
+
+def test_solve_with_rk4_and_another_aircraft():
+    done = run('solve', *PAPER_ARGS, '--scheme', 'rk4', '--nodes', '200',
+               '--aircraft', 'wing_area=3000', '--aircraft', 'mass=250000', '--json')
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    local = solve_climb(35000, 960, 40, scheme='rk4', nodes=200, aircraft=dataclasses.replace(
+        PAPER_AIRCRAFT, wing_area=3000.0, mass=250000.0))
+    assert summary['scheme'] == 'rk4' and summary['final'] == local.state(-1)
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--aircraft', 'wingspan=3'], "unknown constant 'wingspan'"),
+    (['--aircraft', 'mass=heavy'], "--aircraft mass: not a number: 'heavy'"),
+    (['--aircraft', 'mass=-1'], '--aircraft mass must be > 0'),
+    (['--scheme', 'rk45'], 'scheme must be one of euler, rk4'),
+])
+def test_bad_aircraft_and_scheme_exit_2(args, message):
+    done = run('solve', *PAPER_ARGS, *args)
+    assert done.returncode == 2 and message in done.stderr, done.stderr

@@ -55,10 +55,18 @@ def test_installed_cli_solves(install):
     assert probe.stdout.startswith(str(site))
 
 
-def test_yaml_lists_every_parameter():
-    from climb_planner.node import OUTPUT_PARAMETERS, SOLVER_PARAMETERS
-    text = (ROOT / 'config/climb_planner.yaml').read_text()
-    for name, (default, _, _) in {**SOLVER_PARAMETERS, **OUTPUT_PARAMETERS}.items():
-        line = next(line for line in text.splitlines() if line.strip().startswith(name + ':'))
-        value = line.split(':', 1)[1].split('#')[0].strip()
-        assert type(default)(value) == default, name
+def test_yaml_lists_every_parameter_with_its_default():
+    from climb_planner.node import AIRCRAFT_PARAMETERS, OUTPUT_PARAMETERS, SOLVER_PARAMETERS
+    import yaml
+
+    def flatten(tree, prefix=''):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                yield from flatten(value, prefix + key + '.')
+            else:
+                yield prefix + key, value
+    listed = dict(flatten(yaml.safe_load((ROOT / 'config/climb_planner.yaml').read_text())
+                          ['/**']['ros__parameters']))
+    declared = {name: default for name, (default, _, _) in
+                {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}.items()}
+    assert listed == declared

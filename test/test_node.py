@@ -211,7 +211,63 @@ def test_remapping_namespace_and_params_file(context):
         os.unlink(stream.name)
 
 
+def test_scheme_parameter_and_override(planner):
+    _, tester = planner
+    result = tester.plan({**PAPER, 'nodes': 200, 'scheme': 'rk4'})
+    assert result.successful, result.reason
+    assert messages.parse_reason(result.reason)['scheme'] == 'rk4'
+    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+                                         for m in tester.trajectories))
+    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    local = solve_climb(35000.0, 960.0, 40.0, nodes=200, scheme='rk4')
+    np.testing.assert_array_equal(messages.trajectory_arrays(trajectory)['gamma'], local.gamma)
+    refused = tester.plan({**PAPER, 'scheme': 'rk45'})
+    assert not refused.successful and 'scheme must be one of euler, rk4' in refused.reason
+    assert tester.set_parameter(raw_parameter('scheme', STRING, string_value='rk4')).successful
+    try:
+        result = tester.plan({**PAPER, 'nodes': 200})
+        assert messages.parse_reason(result.reason)['scheme'] == 'rk4'
+        assert not tester.set_parameter(raw_parameter('scheme', STRING,
+                                                      string_value='midpoint')).successful
+    finally:
+        tester.set_parameter(raw_parameter('scheme', STRING, string_value='euler'))
+
+
+def test_aircraft_parameters_move_the_answer(planner):
+    _, tester = planner
+    before = messages.parse_reason(tester.plan({**PAPER, 'nodes': 2000}).reason)
+    area = tester.get_parameter('aircraft.wing_area').double_value
+    assert area == pytest.approx(2662.4)
+    assert tester.set_parameter(raw_parameter('aircraft.wing_area', DOUBLE,
+                                              double_value=1.2 * area)).successful
+    try:
+        after = messages.parse_reason(tester.plan({**PAPER, 'nodes': 2000}).reason)
+        # More wing area, more drag: the climb ends slower than before.
+        assert float(after['V']) < float(before['V'])
+        refused = tester.set_parameter(raw_parameter('aircraft.mass', DOUBLE, double_value=-1.0))
+        assert not refused.successful and 'aircraft.mass must be > 0' in refused.reason
+        assert tester.get_parameter('aircraft.mass').double_value == 264000.0
+    finally:
+        tester.set_parameter(raw_parameter('aircraft.wing_area', DOUBLE, double_value=area))
+
+
+def test_repeated_request_is_warm_started(planner):
+    _, tester = planner
+    bool_type = 1   # ParameterType.PARAMETER_BOOL
+    off = raw_parameter('warm_start', bool_type, bool_value=False)
+    on = raw_parameter('warm_start', bool_type, bool_value=True)
+    assert tester.set_parameter(off).successful
+    cold = messages.parse_reason(tester.plan(PAPER).reason)
+    assert tester.set_parameter(on).successful
+    warm = messages.parse_reason(tester.plan(PAPER).reason)
+    assert cold['warm_start'] == 'no' and warm['warm_start'] == 'yes'
+    assert int(warm['iterations']) < int(cold['iterations'])
+    assert int(warm['coarse_iterations']) == 0 < int(cold['coarse_iterations'])
+    assert float(warm['gamma']) == pytest.approx(float(cold['gamma']), rel=1e-12)
+
+
 def test_sigint_exits_cleanly(planner):
+    """Last: it stops the module's planner."""
     process, tester = planner
     assert tester.plan(PAPER).successful
     status, out, err = process.interrupt()

@@ -1,7 +1,7 @@
 """The paper's sweep against a generic sparse direct solve of the same system."""
 
 from climb_planner.model import evaluate, PAPER_AIRCRAFT
-from climb_planner.solver import initial_guess
+from climb_planner.solver import straight_line_guess
 from climb_planner.sweep import SingularStepError, sweep
 import numpy as np
 import pytest
@@ -36,7 +36,7 @@ def test_random_systems_match_sparse_solve(nodes, seed):
 def test_climb_linearisation_matches_sparse_solve(nodes):
     """The system of the paper's first Newton step about the straight-line guess."""
     d = 40.0 / nodes
-    guess = initial_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes)
+    guess = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes)
     f, jac = evaluate(guess[:, :-1], PAPER_AIRCRAFT)
     a = np.eye(4) + d * jac
     g = d * (f.T - np.einsum('nkj,jn->nk', jac, guess[:, :-1]))
