@@ -6,7 +6,9 @@ the median wall time of ``solve_climb`` after warm-up; the same Newton with
 stopping rule); ``scipy.integrate.solve_bvp`` on the continuous problem
 (tol 1e-8, for context); then N = 10^3 .. 10^6 with peak extra memory; and the
 cold start (import + first solve) of a fresh process with an empty numba cache
-(compiles) and of a second one (loads the cache).
+(compiles) and of a second one (loads the cache). Then RK4 on 200 nodes against
+solve_bvp, its error (against shooting with solve_ivp, rtol 1e-12) and observed
+order, and hard and unreachable targets.
 
 Run: python benchmarks/bench_solver.py [--repeat 30]
 """
@@ -29,6 +31,8 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 import references  # noqa: E402, I100  (the test suite's independent references)
 
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
+HARD = [(37630.0, 960.0, 40.0, 0.0), (10000.0, 500.0, 120.0, 0.0), (0.0, 900.0, 60.0, 30000.0),
+        (40000.0, 960.0, 40.0, 0.0), (35000.0, 500.0, 40.0, 0.0)]
 COLD_START = ('import time; t = time.perf_counter(); from climb_planner import solve_climb; '
               's = solve_climb(35000, 960, 40); print(time.perf_counter() - t, s.converged)')
 
@@ -121,6 +125,25 @@ def main():
         tracemalloc.stop()
         print(f'  N = {nodes:8d}  {seconds * 1e3:9.2f} ms  {seconds / nodes * 1e9:6.1f} ns/node'
               f'  peak {peak / 2 ** 20:7.1f} MiB')
+
+    gamma_true, _ = references.continuous_shooting(35000.0, 960.0, 40.0)
+    rk4 = median_time(lambda: solve_climb(**PAPER, nodes=200, scheme='rk4'), args.repeat)
+    print('RK4 through the same sweep (paper case)')
+    print(f'  nodes = 200: {rk4 * 1e3:.2f} ms, solve_bvp / this = {bvp / rk4:.1f}x')
+    errors = []
+    for nodes in (25, 50, 100, 200):
+        error = abs(solve_climb(**PAPER, nodes=nodes, scheme='rk4').gamma[0] - gamma_true)
+        order = f'  observed order {np.log2(errors[-1] / error):.2f}' if errors else ''
+        errors.append(error)
+        print(f'  nodes = {nodes:4d}: |gamma(0) - gamma(0) of the ODE| = {error:.2e} rad{order}')
+    print('hard and unreachable targets (median, default guess)')
+    for target, speed, horizon, altitude in HARD:
+        solution = solve_climb(target, speed, horizon, initial_altitude=altitude)
+        seconds = median_time(lambda: solve_climb(target, speed, horizon,
+                                                  initial_altitude=altitude), 5, warmup=1)
+        print(f'  h_f = {target:7.0f} ft, V0 = {speed:4.0f} ft/s, t_f = {horizon:3.0f} s, '
+              f'h0 = {altitude:5.0f} ft: {solution.status.value:11s} {seconds * 1e3:7.2f} ms  '
+              f'{solution.message}')
 
     compile_run, cached_run = cold_start_seconds()
     print(f'cold start, import + first solve: {compile_run:.2f} s with an empty numba cache '
