@@ -9,7 +9,7 @@ import rclpy
 from std_msgs.msg import Float64MultiArray
 
 from . import messages
-from .node import LATCHED
+from .node import LATCHED, REQUESTS
 
 
 class CallError(RuntimeError):
@@ -64,7 +64,8 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
         received = []
         client_node.create_subscription(Float64MultiArray, f'{node}/trajectory',
                                         received.append, LATCHED)
-        client = client_node.create_client(SetParametersAtomically, f'{node}/plan')
+        client = client_node.create_client(SetParametersAtomically, f'{node}/plan',
+                                           qos_profile=REQUESTS)
         deadline = time.monotonic() + timeout
         if not client.wait_for_service(timeout_sec=timeout):
             raise CallError(f'service {node}/plan not available after {timeout:g} s')

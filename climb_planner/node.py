@@ -24,6 +24,7 @@ import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
@@ -35,6 +36,11 @@ from .solver import check_input, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: ~/plan keeps every request until it is served (the default keeps the last 10,
+#: so a burst of requests would lose some).
+REQUESTS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 #: Defaults of the solver settings a request may override (``solve_climb`` keywords).
 SOLVER_PARAMETERS = {
@@ -68,13 +74,15 @@ OUTPUT_PARAMETERS = {
 }
 
 
+DECLARED_PARAMETERS = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}
+
+
 class ClimbPlannerNode(Node):
     """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out."""
 
     def __init__(self, **kwargs):
         super().__init__('climb_planner', **kwargs)
-        declared = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}
-        for name, (default, description, ranges) in declared.items():
+        for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -88,7 +96,7 @@ class ClimbPlannerNode(Node):
             self._publish_path, callback_group=MutuallyExclusiveCallbackGroup())
         # Load (or compile) the solver's kernels now, not in the first request.
         solve_climb(35000.0, 960.0, 40.0, nodes=100)
-        self.create_service(SetParametersAtomically, '~/plan', self._plan,
+        self.create_service(SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
 
@@ -104,6 +112,10 @@ class ClimbPlannerNode(Node):
         aircraft_changes = {}
         try:
             for parameter in parameters:
+                if parameter.name not in DECLARED_PARAMETERS:
+                    raise ValueError(f'unknown parameter {parameter.name!r}')
+                if parameter.type_ == Parameter.Type.NOT_SET:
+                    raise ValueError(f'{parameter.name} cannot be unset')
                 if parameter.name in SOLVER_PARAMETERS:
                     check_input(parameter.name, parameter.value)
                 elif parameter.name in AIRCRAFT_PARAMETERS:

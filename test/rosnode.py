@@ -8,7 +8,7 @@ import sys
 import time
 
 from climb_planner.client import plan_request
-from climb_planner.node import LATCHED
+from climb_planner.node import LATCHED, REQUESTS
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
@@ -49,11 +49,16 @@ class PlannerClient:
     def __init__(self, planner='/climb_planner'):
         self.node = rclpy.create_node(f'tester_{os.getpid()}_{time.monotonic_ns()}')
         self.planner = planner
-        self.client = self.node.create_client(SetParametersAtomically, f'{planner}/plan')
+        self.client = self.plan_client()
         self.parameters = AsyncParameterClient(self.node, planner)
         self.trajectories = []
         self.paths = []
         self.subscribe()
+
+    def plan_client(self):
+        """Create a ~/plan client that keeps every response (many may be in flight)."""
+        return self.node.create_client(SetParametersAtomically, f'{self.planner}/plan',
+                                       qos_profile=REQUESTS)
 
     def subscribe(self):
         """(Re)subscribe to the latched topics, forgetting what was received."""

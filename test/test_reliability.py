@@ -1,0 +1,225 @@
+"""Hostile requests, hostile parameters and faults, against the node over Fast DDS."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from climb_planner import messages
+from climb_planner.client import plan_request
+from hypothesis import given, HealthCheck, settings, strategies as st
+import pytest
+from rcl_interfaces.msg import Parameter
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from rosnode import DOUBLE, INTEGER, PAPER, PlannerClient, PlannerProcess, raw_parameter
+from strategies import plan_requests, request_problems, values
+
+FUZZ = settings(max_examples=80, deadline=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                       HealthCheck.too_slow])
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def planner():
+    process = PlannerProcess()
+    client = PlannerClient()
+    try:
+        client.wait_for_planner()
+        yield process, client
+    finally:
+        process.kill()
+        client.node.destroy_node()
+
+
+def assert_published_only_successes(client, reasons):
+    """Every trajectory received matches a successful reason; at most one per success."""
+    client.spin_until(lambda: False, timeout=1.0)
+    for trajectory in client.trajectories:
+        assert any(messages.matches(reason, trajectory) for reason in reasons)
+    assert len(client.trajectories) <= len(reasons)
+
+
+def test_fuzzed_requests_are_all_answered_and_nothing_invalid_is_published(planner):
+    process, client = planner
+    successes = []
+
+    @FUZZ
+    @given(plan_requests())
+    def check(parameters):
+        result = client.plan(parameters=parameters, timeout=60)
+        problems = request_problems(parameters)
+        assert result.reason and '\n' not in result.reason
+        if problems:
+            assert not result.successful
+            assert result.reason.startswith('invalid request: ')
+            assert problems[0] in result.reason, (problems, result.reason)
+        elif result.successful:
+            successes.append(result.reason)
+        else:
+            assert result.reason.startswith('plan failed ('), result.reason
+    check()
+    assert process.process.poll() is None, 'the node died'
+    assert_published_only_successes(client, successes)
+    assert client.plan(PAPER).successful           # and it still plans
+
+
+DECLARED = ['nodes', 'tolerance', 'residual_tolerance', 'max_iterations', 'initial_altitude',
+            'initial_x', 'scheme', 'frame_id', 'path_max_poses', 'warm_start', 'aircraft.mass',
+            'aircraft.wing_area', 'aircraft.gravity', 'aircraft.density_scale_height',
+            'aircraft.lift_a0', 'aircraft.thrust_angle']
+
+
+def test_fuzzed_parameter_sets_keep_old_values_when_refused(planner):
+    process, client = planner
+
+    @FUZZ
+    @given(st.one_of(st.sampled_from(DECLARED), st.text(max_size=15)), values())
+    def check(name, value):
+        before = client.wait(client.parameters.get_parameters([name])).values
+        result = client.set_parameter(Parameter(name=name, value=value))
+        after = client.wait(client.parameters.get_parameters([name])).values
+        if result.successful:
+            assert name in DECLARED and value.type != 0     # 0: PARAMETER_NOT_SET
+            assert after[0] == value
+            # Put it back so the next example starts from a working node.
+            assert client.set_parameter(Parameter(name=name, value=before[0])).successful
+        else:
+            assert result.reason
+            assert after == before
+    check()
+    assert process.process.poll() is None, 'the node died'
+    assert client.plan(PAPER).successful
+
+
+CLIENT_SCRIPT = '''
+import sys, time, rclpy
+sys.path.insert(0, {test!r})
+from climb_planner.client import plan_request
+from rcl_interfaces.srv import SetParametersAtomically
+rclpy.init()
+node = rclpy.create_node('doomed_client')
+client = node.create_client(SetParametersAtomically, '/climb_planner/plan')
+client.wait_for_service(timeout_sec=30)
+client.call_async(plan_request({inputs!r}))
+rclpy.spin_once(node, timeout_sec=0.2)
+print('sent', flush=True)
+time.sleep(60)
+'''
+
+
+def test_client_killed_mid_call_does_not_hurt_the_node(planner):
+    process, client = planner
+    script = CLIENT_SCRIPT.format(test=os.path.dirname(__file__),
+                                  inputs={**PAPER, 'nodes': 1_000_000})
+    doomed = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    assert doomed.stdout.readline().strip() == 'sent'
+    doomed.send_signal(signal.SIGKILL)
+    doomed.wait()
+    result = client.plan({**PAPER, 'nodes': 500}, timeout=60)
+    assert result.successful, result.reason
+    assert process.process.poll() is None
+
+
+def test_client_that_never_reads_its_response(planner):
+    process, client = planner
+    deaf = rclpy.create_node('deaf_client')
+    deaf_client = deaf.create_client(SetParametersAtomically, '/climb_planner/plan')
+    assert deaf_client.wait_for_service(timeout_sec=30)
+    for _ in range(5):
+        deaf_client.call_async(plan_request({**PAPER, 'nodes': 500}))   # never spun
+    result = client.plan({**PAPER, 'nodes': 600}, timeout=60)
+    deaf.destroy_node()
+    assert result.successful and messages.parse_reason(result.reason)['nodes'] == '600'
+    assert client.plan({**PAPER, 'nodes': 700}).successful
+    assert process.process.poll() is None
+
+
+def test_parameter_changes_racing_with_plans(planner):
+    _, client = planner
+    plans, sets = [], []
+    for round_ in range(4):      # rounds of 5: rclpy's parameter client keeps 10 responses
+        for i in range(5):
+            plans.append(client.call_async(plan_request(PAPER)))
+            sets.append(client.parameters.set_parameters(
+                [raw_parameter('nodes', INTEGER, integer_value=500 + 200 * (i % 2))]))
+        assert client.spin_until(lambda: all(f.done() for f in plans + sets), timeout=120)
+    assert all(f.result().results[0].successful for f in sets)
+    reasons = [f.result().result.reason for f in plans]
+    assert all(f.result().result.successful for f in plans), reasons
+    # Each plan used one whole value of `nodes`, the one in force when it started.
+    assert {messages.parse_reason(r)['nodes'] for r in reasons} <= {'10000', '500', '700'}
+    numbers = [int(messages.parse_reason(r)['plan']) for r in reasons]
+    assert numbers == sorted(numbers) and len(set(numbers)) == len(numbers)
+    assert_published_only_successes(client, reasons)
+    final = client.get_parameter('nodes').integer_value
+    assert final == 500                                      # the last value set
+
+
+def test_long_plan_in_flight_parameters_answer_and_plans_queue_in_order(planner):
+    _, client = planner
+    big = client.call_async(plan_request({**PAPER, 'nodes': 1_000_000}))
+    client.spin_until(lambda: False, timeout=0.2)            # the big plan has started
+    queued = [client.call_async(plan_request({**PAPER, 'nodes': 400 + i})) for i in range(3)]
+    asked = time.monotonic()
+    answer = client.parameters.get_parameters(['nodes'])
+    assert client.spin_until(answer.done, timeout=5)
+    waited = time.monotonic() - asked
+    assert not big.done(), 'the long plan was over before the parameters answered'
+    assert waited < 1.0, f'get_parameters took {waited:.2f} s during a long plan'
+    assert client.spin_until(lambda: big.done() and all(f.done() for f in queued), timeout=120)
+    reasons = [f.result().result.reason for f in [big] + queued]
+    assert all(f.result().result.successful for f in [big] + queued), reasons
+    numbers = [int(messages.parse_reason(r)['plan']) for r in reasons]
+    assert numbers == sorted(numbers)                        # answered in order
+
+
+def test_restart_under_load(planner):
+    process, client = planner
+    assert client.plan(PAPER).successful
+    process.process.send_signal(signal.SIGKILL)
+    process.process.wait()
+    # While the node is down: a call times out cleanly, no exception, no answer.
+    pending = client.call_async(plan_request(PAPER))
+    assert not client.spin_until(pending.done, timeout=2.0)
+    client.node.destroy_client(client.client)
+    client.client = client.plan_client()
+    restarted = PlannerProcess()
+    try:
+        client.wait_for_planner()
+        client.subscribe()
+        # The new node has planned nothing: nothing is latched yet.
+        client.spin_until(lambda: client.trajectories or client.paths, timeout=1.5)
+        assert client.trajectories == [] and client.paths == []
+        # The dead node's endpoints linger in discovery until their lease ends, so
+        # a request can go to it and be lost: a client retries after a timeout.
+        for _ in range(10):
+            future = client.call_async(plan_request({**PAPER, 'nodes': 900}))
+            if client.spin_until(future.done, timeout=3.0):
+                break
+        result = future.result().result
+        assert result.successful, result.reason
+        assert client.spin_until(lambda: any(messages.matches(result.reason, m)
+                                             for m in client.trajectories))
+    finally:
+        restarted.kill()
+
+
+def test_oversized_plan_is_refused_before_solving(planner):
+    _, client = planner
+    started = time.monotonic()
+    result = client.plan({**PAPER, 'nodes': 1_000_001})
+    assert not result.successful and 'nodes must be in [2, 1000000]' in result.reason
+    assert time.monotonic() - started < 5.0
+    assert client.set_parameter(raw_parameter('nodes', INTEGER,
+                                              integer_value=1_000_001)).successful is False
+    assert client.set_parameter(raw_parameter('tolerance', DOUBLE,
+                                              double_value=0.0)).successful is False
