@@ -1,9 +1,8 @@
 """Hypothesis strategies for ~/plan requests and parameter values of every ParameterValue type."""
 
+from climb_planner.messages import REQUEST_FIELDS
 from hypothesis import strategies as st
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-
-from climb_planner.messages import REQUEST_FIELDS
 
 T = ParameterType
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
@@ -36,7 +35,7 @@ def _values():
 
 
 def _good_value(name):
-    """A value of the right type for a request field, sometimes out of its rule."""
+    """Return a strategy: values of the right type for a field, sometimes out of its rule."""
     kind = REQUEST_FIELDS[name]
     if kind == 'string':
         return st.builds(lambda v: ParameterValue(type=T.PARAMETER_STRING, string_value=v),
@@ -79,7 +78,7 @@ def good_value(name):
 
 @st.composite
 def plan_requests(draw):
-    """A list of request Parameters: mostly plausible, often broken in one or more ways."""
+    """Draw a list of request Parameters: mostly plausible, often broken somehow."""
     parameters = []
     for name in REQUEST_FIELDS:
         required = name in ('target_altitude', 'initial_speed', 'horizon')
@@ -97,7 +96,7 @@ def plan_requests(draw):
 
 
 def request_problems(parameters):
-    """Independent oracle: the field names (or reprs of unknown names) a request breaks."""
+    """Return the field names (or reprs of unknown names) a request breaks, in order."""
     problems, seen = [], set()
     positive = {'initial_speed', 'horizon', 'tolerance', 'residual_tolerance'}
     for parameter in parameters:

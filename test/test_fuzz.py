@@ -8,8 +8,9 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from strategies import plan_requests, request_problems
 
-NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10 ** 20, 10 ** 20),
-                    st.booleans(), st.none(), st.text(max_size=8), st.just([1.0]))
+NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                    st.integers(-10 ** 20, 10 ** 20), st.booleans(), st.none(),
+                    st.text(max_size=8), st.just([1.0]))
 
 
 @settings(max_examples=300, deadline=None)
@@ -62,7 +63,8 @@ WORDS = st.one_of(st.sampled_from(['35000', '960', '40', '-1', 'nan', 'inf', '1e
                   st.text(max_size=6))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.tuples(st.sampled_from(FLAGS), WORDS), max_size=8))
 def test_cli_exits_0_1_or_2_with_one_line(capsys, pairs):
     argv = ['solve', '--nodes', '300']

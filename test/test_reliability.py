@@ -100,7 +100,7 @@ def test_fuzzed_parameter_sets_keep_old_values_when_refused(planner):
     assert client.plan(PAPER).successful
 
 
-CLIENT_SCRIPT = '''
+CLIENT_SCRIPT = """
 import sys, time, rclpy
 sys.path.insert(0, {test!r})
 from climb_planner.client import plan_request
@@ -113,7 +113,7 @@ client.call_async(plan_request({inputs!r}))
 rclpy.spin_once(node, timeout_sec=0.2)
 print('sent', flush=True)
 time.sleep(60)
-'''
+"""
 
 
 def test_client_killed_mid_call_does_not_hurt_the_node(planner):
