@@ -5,6 +5,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from climb_planner.client import plan_request
@@ -25,22 +26,36 @@ def node_command(*ros_args):
 
 
 class PlannerProcess:
-    """``climb_planner_node`` running as a process of its own."""
+    """``climb_planner_node`` running as a process of its own.
+
+    Its output goes to files, not pipes: the node logs a line per plan, and a
+    pipe nobody reads fills up and blocks it.
+    """
 
     def __init__(self, *ros_args):
-        self.process = subprocess.Popen(node_command(*ros_args), stdout=subprocess.PIPE,
-                                        stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+        self.out = tempfile.TemporaryFile('w+')
+        self.err = tempfile.TemporaryFile('w+')
+        self.process = subprocess.Popen(node_command(*ros_args), stdout=self.out,
+                                        stderr=self.err, text=True, env=dict(os.environ))
+
+    def output(self):
+        """Return (stdout, stderr) so far."""
+        texts = []
+        for stream in (self.out, self.err):
+            stream.seek(0)
+            texts.append(stream.read())
+        return tuple(texts)
 
     def interrupt(self, timeout=20.0):
         """Send SIGINT, wait; return (exit status, stdout, stderr)."""
         self.process.send_signal(signal.SIGINT)
-        out, err = self.process.communicate(timeout=timeout)
-        return self.process.returncode, out, err
+        self.process.wait(timeout=timeout)
+        return (self.process.returncode, *self.output())
 
     def kill(self):
         if self.process.poll() is None:
             self.process.kill()
-            self.process.communicate()
+            self.process.wait()
 
 
 class PlannerClient:

@@ -72,7 +72,7 @@ def values():
 
 
 def good_value(name):
-    """A well-typed value for request field ``name`` (one strategy object per field)."""
+    """Return the strategy of well-typed values for request field ``name``."""
     return _GOOD[name]
 
 
