@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
-CLIENT = r'''
+CLIENT = r"""
 import json, random, sys, time
 sys.path.insert(0, {test!r})
 import rclpy
@@ -60,7 +60,7 @@ for i in range(calls):
     records.append({{'invalid': invalid, 'answered': True, 'correct': correct,
                      'latency': latency}})
 print(json.dumps(records), flush=True)
-'''
+"""
 
 
 def rss_mib(pid):
