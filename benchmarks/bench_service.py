@@ -29,7 +29,7 @@ from climb_planner import messages, solve_climb  # noqa: E402
 from climb_planner.client import plan_request  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
-from rosnode import PAPER, PlannerClient, PlannerProcess  # noqa: E402
+from rosnode import PAPER, running_planner  # noqa: E402
 
 
 def percentile(values, q):
@@ -70,18 +70,15 @@ def main():
     args = parser.parse_args()
 
     rclpy.init()
-    process = PlannerProcess(*([] if args.path_max_poses is None else
-                               ['-p', f'path_max_poses:={args.path_max_poses}']))
-    client = PlannerClient()
+    ros_args = ([] if args.path_max_poses is None
+                else ['-p', f'path_max_poses:={args.path_max_poses}'])
     try:
-        client.wait_for_planner()
-        request = plan_request({**PAPER, 'nodes': args.nodes})
-        for _ in range(3):                                   # warm-up
-            assert client.plan(parameters=request.parameters).successful
-        series = {gap: measure(client, request, args.calls, gap) for gap in (0.1, 0.0)}
+        with running_planner(*ros_args) as (_, client):
+            request = plan_request({**PAPER, 'nodes': args.nodes})
+            for _ in range(3):                                   # warm-up
+                assert client.plan(parameters=request.parameters).successful
+            series = {gap: measure(client, request, args.calls, gap) for gap in (0.1, 0.0)}
     finally:
-        process.kill()
-        client.node.destroy_node()
         rclpy.shutdown()
 
     print(f'~/plan round trip, paper case, N = {args.nodes}, {args.calls} calls, '

@@ -235,6 +235,17 @@ def straight_line_guess(target_altitude, initial_speed, horizon, initial_altitud
     return u
 
 
+class _Outcome(NamedTuple):
+    """How a Newton run ended (see ``_newton``)."""
+
+    status: ClimbStatus
+    iterations: int
+    residual: float
+    update: float
+    history: tuple
+    step: int
+
+
 class _Problem(NamedTuple):
     """A validated request, in the units of ``solve_climb``."""
 
@@ -443,8 +454,7 @@ def _run_newton(problem, u):
 
     Returns
     -------
-    (ClimbStatus, int, float, float, tuple, int)
-        Status, iterations, residual, update, residual history, step.
+    _Outcome
     """
     nodes = u.shape[1] - 1
     history = np.empty(problem.max_iterations + 2)
@@ -453,8 +463,8 @@ def _run_newton(problem, u):
         problem.speed, problem.x0, problem.target, problem.tolerance, problem.residual_tolerance,
         problem.max_iterations, np.empty((nodes + 1, 4)), np.empty((nodes + 1, 4)),
         np.empty_like(u), history)
-    return (_STATUSES[status], int(iterations), float(residual), float(update),
-            tuple(history[:count].tolist()), int(step))
+    return _Outcome(_STATUSES[status], int(iterations), float(residual), float(update),
+                    tuple(history[:count].tolist()), int(step))
 
 
 def _starting_iterate(problem, nodes):
@@ -493,9 +503,9 @@ def _starting_iterate(problem, nodes):
                                     problem.altitude, problem.x0, grid)
         if grid == nodes:
             return u, all_converged, coarse_iterations
-        status, iterations = _run_newton(problem, u)[:2]
-        coarse_iterations += iterations
-        if status is ClimbStatus.CONVERGED:
+        outcome = _run_newton(problem, u)
+        coarse_iterations += outcome.iterations
+        if outcome.status is ClimbStatus.CONVERGED:
             solved = (solved + [(grid, u)])[-2:]
         else:
             solved, all_converged = [], False
@@ -670,32 +680,28 @@ def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0
         max_iterations=check_input('max_iterations', max_iterations))
     nodes = check_input('nodes', nodes)
 
+    warm = False
     outcome = None
     if initial_guess is not None:
         u = _warm_start(problem, initial_guess, nodes)
         if _relative_residual(problem, u) <= WARM_START_RESIDUAL:
             outcome = _run_newton(problem, u)
-            if outcome[0] is not ClimbStatus.CONVERGED:
-                outcome = None
-    warm = outcome is not None
-    bound = None
+            warm = outcome.status is ClimbStatus.CONVERGED
+    bound = None            # (highest reachable h(t_f) [ft], its gamma(0) [rad])
     coarse_iterations = 0
-    if outcome is None:
+    if not warm:
         u, coarse_converged, coarse_iterations = _starting_iterate(problem, nodes)
         if not coarse_converged:
             # A coarse grid failed: the target may be out of reach; find out first.
             bound = highest_reachable(problem, nodes)
-        if bound is None or problem.target <= bound[0]:
-            outcome = _run_newton(problem, u)
-    if outcome is not None and outcome[0] is not ClimbStatus.CONVERGED and bound is None:
-        bound = highest_reachable(problem, nodes)
-    if outcome is None or (outcome[0] is not ClimbStatus.CONVERGED
-                           and problem.target > bound[0]):
-        status, iterations, residual, update, history, step = (
-            ClimbStatus.UNREACHABLE, 0 if outcome is None else outcome[1], math.inf, math.inf,
-            () if outcome is None else outcome[4], -1)
-    else:
-        status, iterations, residual, update, history, step = outcome
+        outcome = (_run_newton(problem, u) if bound is None or problem.target <= bound[0]
+                   else None)
+    if outcome is None or outcome.status is not ClimbStatus.CONVERGED:
+        bound = bound or highest_reachable(problem, nodes)
+        if problem.target > bound[0]:
+            outcome = _Outcome(ClimbStatus.UNREACHABLE, outcome.iterations if outcome else 0,
+                               math.inf, math.inf, outcome.history if outcome else (), -1)
+    status, iterations, residual, update, history, step = outcome
     message = MESSAGES[status].format(
         iterations=iterations, step=step, update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,

@@ -1,5 +1,6 @@
 """Helpers for end-to-end tests: a planner node process and a test node talking to it."""
 
+import contextlib
 import os
 import shutil
 import signal
@@ -114,6 +115,19 @@ class PlannerClient:
 
     def get_parameter(self, name):
         return self.wait(self.parameters.get_parameters([name])).values[0]
+
+
+@contextlib.contextmanager
+def running_planner(*ros_args, planner='/climb_planner'):
+    """Start a planner process and a client for it; yield both, stop both afterwards."""
+    process = PlannerProcess(*ros_args)
+    client = PlannerClient(planner=planner)
+    try:
+        client.wait_for_planner()
+        yield process, client
+    finally:
+        process.kill()
+        client.node.destroy_node()
 
 
 def raw_parameter(name, kind, **values):

@@ -1,34 +1,17 @@
 """The node end to end: its own process, called over Fast DDS on loopback by a test node."""
 
-import os
-import tempfile
-
 from climb_planner import messages, solve_climb
 from climb_planner.client import plan_request
 import numpy as np
 import pytest
-import rclpy
 import references
-from rosnode import DOUBLE, INTEGER, PAPER, PlannerClient, PlannerProcess, raw_parameter, STRING
+from rosnode import DOUBLE, INTEGER, PAPER, raw_parameter, running_planner, STRING
 
 
 @pytest.fixture(scope='module')
-def context():
-    rclpy.init()
-    yield None
-    rclpy.shutdown()
-
-
-@pytest.fixture(scope='module')
-def planner(context):
-    process = PlannerProcess()
-    tester = PlannerClient()
-    try:
-        tester.wait_for_planner()
-        yield process, tester
-    finally:
-        process.kill()
-        tester.node.destroy_node()
+def planner(ros):
+    with running_planner() as running:
+        yield running
 
 
 @pytest.fixture(scope='module')
@@ -189,14 +172,11 @@ def test_parameters_answer_during_a_long_plan(planner):
     assert answered_first, 'get_parameters waited for the plan'
 
 
-def test_remapping_namespace_and_params_file(context):
-    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as stream:
-        stream.write('/**:\n  ros__parameters:\n    nodes: 321\n    frame_id: odom\n')
-    process = PlannerProcess('-r', '__ns:=/fleet', '-r', '__node:=planner_a',
-                             '--params-file', stream.name)
-    tester = PlannerClient(planner='/fleet/planner_a')
-    try:
-        tester.wait_for_planner()
+def test_remapping_namespace_and_params_file(ros, tmp_path):
+    params = tmp_path / 'params.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    nodes: 321\n    frame_id: odom\n')
+    with running_planner('-r', '__ns:=/fleet', '-r', '__node:=planner_a', '--params-file',
+                         str(params), planner='/fleet/planner_a') as (process, tester):
         assert tester.get_parameter('nodes').integer_value == 321
         result = tester.plan(PAPER)
         assert result.successful, result.reason
@@ -205,10 +185,6 @@ def test_remapping_namespace_and_params_file(context):
         assert tester.paths[-1].header.frame_id == 'odom'
         status, _, err = process.interrupt()
         assert status == 0 and 'Traceback' not in err, err
-    finally:
-        process.kill()
-        tester.node.destroy_node()
-        os.unlink(stream.name)
 
 
 def test_scheme_parameter_and_override(planner):

@@ -13,7 +13,7 @@ import pytest
 from rcl_interfaces.msg import Parameter
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
-from rosnode import DOUBLE, INTEGER, PAPER, PlannerClient, PlannerProcess, raw_parameter
+from rosnode import DOUBLE, INTEGER, PAPER, PlannerProcess, raw_parameter, running_planner
 from strategies import plan_requests, request_problems, values
 
 FUZZ = settings(max_examples=80, deadline=None,
@@ -21,23 +21,10 @@ FUZZ = settings(max_examples=80, deadline=None,
                                        HealthCheck.too_slow])
 
 
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 @pytest.fixture
-def planner():
-    process = PlannerProcess()
-    client = PlannerClient()
-    try:
-        client.wait_for_planner()
-        yield process, client
-    finally:
-        process.kill()
-        client.node.destroy_node()
+def planner(ros):
+    with running_planner() as running:
+        yield running
 
 
 def assert_published_only_successes(client, reasons):
