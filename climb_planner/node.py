@@ -149,7 +149,7 @@ class ClimbPlannerNode(Node):
             trajectory = messages.trajectory_message(solution)
             path_request = (solution, stamp, self.get_parameter('frame_id').value,
                             self.get_parameter('path_max_poses').value)
-        except ValueError as error:
+        except messages.RequestError as error:
             return self._answer(response, False, f'invalid request: {error}')
         except Exception as error:  # the node answers, whatever happened
             self.get_logger().error(traceback.format_exc())
