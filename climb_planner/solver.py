@@ -558,7 +558,7 @@ def _relative_residual(problem, u):
     check = _residual_rk4 if problem.scheme == RK4 else _residual_euler
     code, _ = check(u, problem.horizon / (u.shape[1] - 1), problem.constants, problem.altitude,
                     problem.speed, problem.x0, u.T, u.T, residual, size)
-    return float(np.max(residual / (1.0 + size))) if code == _OK else math.inf
+    return _relative_max(residual, size) if code == _OK else math.inf
 
 
 def _warm_start(problem, previous, nodes):
