@@ -11,11 +11,8 @@ identical results.
 
 try:
     from numba import njit as _njit
-except ImportError:  # pragma: no cover - exercised by the no-numba CI leg only
+except ImportError:  # the kernels then run as plain Python (as NUMBA_DISABLE_JIT=1 tests)
     _njit = None
-
-#: True when the kernels are compiled by numba.
-JIT_AVAILABLE = _njit is not None
 
 
 def kernel(function=None, *, inline=False):

@@ -11,7 +11,7 @@ import json
 import sys
 
 from .model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
-from .solver import solve_climb
+from .solver import REQUIRED_INPUTS, solve_climb
 
 #: Options shared by both commands: (flag, type, help). They map to
 #: ``solve_climb`` keyword arguments and to the node's request fields.
@@ -27,7 +27,6 @@ PROBLEM_OPTIONS = (
     ('--max-iterations', int, 'Newton steps allowed (default 50)'),
     ('--scheme', str, "'euler' (the paper's, default) or 'rk4'"),
 )
-REQUIRED = ('target_altitude', 'initial_speed', 'horizon')
 
 
 class UsageError(Exception):
@@ -68,7 +67,7 @@ def problem_arguments(args):
     """Return the problem options given on the command line as ``solve_climb`` keywords."""
     given = {flag[2:].replace('-', '_'): getattr(args, flag[2:].replace('-', '_'))
              for flag, _, _ in PROBLEM_OPTIONS}
-    missing = [name for name in REQUIRED if given[name] is None]
+    missing = [name for name in REQUIRED_INPUTS if given[name] is None]
     if missing:
         raise UsageError('missing required option(s): '
                          + ', '.join('--' + name.replace('_', '-') for name in missing))
@@ -199,7 +198,8 @@ def main(argv=None):
                 raise UsageError('--plot needs matplotlib (pip install matplotlib)') from None
         return {'solve': _solve, 'call': _call}[args.command](args)
     except UsageError as error:
-        print(f'climb_planner: error: {error}', file=sys.stderr)
+        # One line, whatever the input held (an argument may contain newlines).
+        print('climb_planner: error: ' + ' '.join(str(error).split()), file=sys.stderr)
         return 2
 
 

@@ -24,13 +24,12 @@ from rcl_interfaces.msg import ParameterType
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .model import STATE_NAMES
-from .solver import check_input, ClimbSolution, ClimbStatus
+from .solver import check_input, ClimbSolution, ClimbStatus, REQUIRED_INPUTS
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
 
-#: The ~/plan request fields: name -> kind. Required fields first.
-REQUIRED_FIELDS = ('target_altitude', 'initial_speed', 'horizon')
+#: The ~/plan request fields: name -> kind (solver.REQUIRED_INPUTS are required).
 REQUEST_FIELDS = {
     'target_altitude': 'double',     # ft
     'initial_speed': 'double',       # ft/s
@@ -99,7 +98,7 @@ def parse_plan_request(parameters):
             inputs[name] = check_input(name, _value_of(parameter, REQUEST_FIELDS[name]))
         except ValueError as error:
             raise RequestError(str(error)) from None
-    missing = [name for name in REQUIRED_FIELDS if name not in inputs]
+    missing = [name for name in REQUIRED_INPUTS if name not in inputs]
     if missing:
         raise RequestError('missing required field(s): ' + ', '.join(
             f'{name} [{FIELD_UNITS[name]}]' for name in missing))

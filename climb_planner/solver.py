@@ -204,6 +204,10 @@ INPUT_RULES = {
 }
 
 
+#: The inputs ``solve_climb`` cannot do without.
+REQUIRED_INPUTS = ('target_altitude', 'initial_speed', 'horizon')
+
+
 def check_input(name, value):
     """Return ``value`` of input ``name`` normalised (float, int or str), or raise ValueError.
 
@@ -555,9 +559,9 @@ def resample(u, nodes):
 def _relative_residual(problem, u):
     """Return the relative residual of u (module docstring); inf when u is not valid."""
     residual, size = np.empty(4), np.empty(4)
-    check = _residual_rk4 if problem.scheme == RK4 else _residual_euler
-    code, _ = check(u, problem.horizon / (u.shape[1] - 1), problem.constants, problem.altitude,
-                    problem.speed, problem.x0, u.T, u.T, residual, size)
+    code, _ = _sweep_pass(problem.scheme, False, u, problem.horizon / (u.shape[1] - 1),
+                          problem.constants, problem.altitude, problem.speed, problem.x0,
+                          u.T, u.T, residual, size)
     return _relative_max(residual, size) if code == _OK else math.inf
 
 
