@@ -34,7 +34,6 @@ seed, calls, timeout = {seed}, {calls}, {timeout}
 rng = random.Random(seed)
 rclpy.init()
 client = PlannerClient()
-client.node.destroy_subscription(list(client.node.subscriptions)[1])   # not ~/path
 client.wait_for_planner()
 print('ready', flush=True)
 sys.stdin.readline()                                                    # start together

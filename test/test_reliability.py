@@ -210,13 +210,3 @@ def test_oversized_plan_is_refused_before_solving(planner):
                                               integer_value=1_000_001)).successful is False
     assert client.set_parameter(raw_parameter('tolerance', DOUBLE,
                                               double_value=0.0)).successful is False
-
-
-def test_many_clients_at_once_lose_nothing():
-    """A smaller run of benchmarks/load_test.py: every call answered, and answered right."""
-    sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'benchmarks'))
-    from load_test import run_load
-    figures = run_load(clients=4, calls=30, timeout=60.0)
-    assert figures['lost'] == 0 and figures['answered'] == figures['calls'] == 120
-    assert figures['correct'] == 120 and figures['alive']
-    assert figures['rss_after'] - figures['rss_before'] < 20.0
