@@ -14,6 +14,10 @@ answer by a callback of its own, so it does not delay the response. If plans
 come faster than paths can be built, only the newest plan's path is published.
 """
 
+import contextlib
+import os
+import signal
+import sys
 import threading
 import traceback
 
@@ -22,14 +26,17 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersR
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from . import messages
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
+from .precompile import precompile
 from .solver import check_input, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
 
 #: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
@@ -76,6 +83,13 @@ OUTPUT_PARAMETERS = {
 
 DECLARED_PARAMETERS = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}
 
+#: Seconds a stopping node lets a plan in flight finish before it leaves anyway.
+STOP_TIMEOUT = 1.5
+
+
+class _Closing(Exception):
+    """The node is stopping: a callback that has not started does nothing."""
+
 
 class ClimbPlannerNode(Node):
     """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out."""
@@ -94,8 +108,12 @@ class ClimbPlannerNode(Node):
         self._path_lock = threading.Lock()
         self._path_trigger = self.create_guard_condition(
             self._publish_path, callback_group=MutuallyExclusiveCallbackGroup())
-        # Load (or compile) the solver's kernels now, not in the first request.
-        solve_climb(35000.0, 960.0, 40.0, nodes=100)
+        self._busy = 0                 # callbacks of this node running now
+        self._closing = False
+        self._idle = threading.Condition()
+        # Every kernel a request can reach, compiled or loaded now, not in a request.
+        seconds = precompile()
+        self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
         self.create_service(SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
@@ -131,8 +149,36 @@ class ClimbPlannerNode(Node):
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
+    @contextlib.contextmanager
+    def _work(self):
+        """Count a callback as running; raise _Closing once ``close`` was called."""
+        with self._idle:
+            if self._closing:
+                raise _Closing
+            self._busy += 1
+        try:
+            yield
+        finally:
+            with self._idle:
+                self._busy -= 1
+                self._idle.notify_all()
+
+    def close(self, timeout):
+        """Start no more callbacks; wait up to ``timeout`` s for running ones; True if none."""
+        with self._idle:
+            self._closing = True
+            return self._idle.wait_for(lambda: self._busy == 0, timeout)
+
     def _plan(self, request, response):
-        """Answer one ~/plan request; publish only a converged plan."""
+        """Answer one ~/plan request (nothing once the node is stopping)."""
+        try:
+            with self._work():
+                return self._plan_now(request, response)
+        except _Closing:
+            return self._answer(response, False, 'node is shutting down')
+
+    def _plan_now(self, request, response):
+        """Plan; publish only a converged plan."""
         try:
             settings = {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS}
             settings.update(messages.parse_plan_request(request.parameters))
@@ -165,6 +211,10 @@ class ClimbPlannerNode(Node):
 
     def _publish_path(self):
         """Build and publish the ~/path of the newest plan (guard-condition callback)."""
+        with contextlib.suppress(_Closing), self._work():
+            self._publish_pending_path()
+
+    def _publish_pending_path(self):
         with self._path_lock:
             path_request, self._pending_path = self._pending_path, None
         if path_request is None:
@@ -185,23 +235,86 @@ class ClimbPlannerNode(Node):
         return response
 
 
+class _Signals:
+    """SIGINT and SIGTERM handling: the first one stops the node; later ones are ignored.
+
+    rclpy's own handlers are not used (``SignalHandlerOptions.NO``): they only
+    wake its executors and leave the stopping to Python's KeyboardInterrupt,
+    which never comes when SIGINT was ignored at exec, as it is for a command
+    started with ``&`` by a non-interactive shell (the node then hung in
+    rcl_wait); and they shut the context down from another thread while
+    executor threads still use it. Here a signal sets an event; the main thread,
+    which only waits on that event, then stops the node in order.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.stop = threading.Event()
+        self.starting = True
+        for number in self.SIGNALS:
+            signal.signal(number, self._handle)
+
+    def _handle(self, number, frame):
+        first = not self.stop.is_set()
+        self.stop.set()
+        if first and self.starting:
+            raise KeyboardInterrupt     # abandon start-up (e.g. a compile) at once
+
+
 def main(args=None):
-    """Run the node until Ctrl-C or shutdown (console script ``climb_planner_node``)."""
-    rclpy.init(args=args)
-    node = None
-    executor = MultiThreadedExecutor(num_threads=4)   # plan, path, parameters, spare
+    """Run the node until SIGINT or SIGTERM (console script ``climb_planner_node``).
+
+    Stopping: no new callbacks are dispatched, the plan in flight (if any) is
+    let finish for up to STOP_TIMEOUT s, then the node is destroyed and rclpy
+    shut down; exit status 0.
+    """
+    signals = _Signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = spinner = None
+    stopped = Future()
+    status = 0
     try:
         node = ClimbPlannerNode()
+        executor = MultiThreadedExecutor(num_threads=4)   # plan, path, parameters, spare
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+
+        def spin():
+            nonlocal status
+            try:
+                executor.spin_until_future_complete(stopped)
+            except BaseException:   # a broken executor must stop the process, not hang it
+                node.get_logger().fatal(traceback.format_exc())
+                status = 1
+            signals.stop.set()      # also when rclpy was shut down from outside
+
+        spinner = threading.Thread(target=spin, name='executor')
+        spinner.start()
+        signals.starting = False
+        signals.stop.wait()
+    except KeyboardInterrupt:       # a signal during start-up
         pass
     finally:
-        executor.shutdown()
+        signals.starting = False
+        if spinner is not None:
+            stopped.set_result(None)
+            spinner.join()
+        idle = node is None or node.close(STOP_TIMEOUT)
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
+            if not idle:
+                node.get_logger().warning(
+                    f'stopping with a plan still running after {STOP_TIMEOUT:g} s')
             node.destroy_node()
         rclpy.try_shutdown()
+    if not idle:
+        # The worker thread is still solving; its result has nowhere to go.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

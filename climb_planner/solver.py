@@ -32,7 +32,7 @@ import numpy as np
 
 from ._jit import kernel
 from .model import AircraftParameters, PAPER_AIRCRAFT, STATE_NAMES
-from .schemes import euler_step, MARCHES, ORDERS, RK4, rk4_step, SCHEMES
+from .schemes import EULER, euler_step, MARCHES, ORDERS, RK4, rk4_step, SCHEMES
 from .sweep import back_substitute, forward_step
 
 #: Working memory of a solve per node: u and the previous iterate (8 doubles),
@@ -291,9 +291,9 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
 
     Returns
     -------
-    (int, int)
-        ``(_OK, -1)``, ``(_SINGULAR, n)`` or ``(_INVALID, n)`` (V <= 0 or not
-        finite at step n).
+    (int, int, float)
+        ``(_OK, -1, r)``, ``(_SINGULAR, n, r)`` or ``(_INVALID, n, inf)`` (V <= 0
+        or not finite at step n), with r the relative residual (module docstring).
     """
     big_n = u.shape[1] - 1
     u_n = np.empty(4)
@@ -309,18 +309,18 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
             u_n[k] = u[k, n]
             size[k] = max(size[k], abs(u_n[k]))
         if not (u_n[2] > 0.0 and math.isfinite(u_n[0] + u_n[1] + u_n[2] + u_n[3])):
-            return _INVALID, n
+            return _INVALID, n, math.inf
         step(u_n, d, constants, phi, a, g, linearise, scratch)
         for k in range(4):
             residual[k] = max(residual[k], abs(u[k, n + 1] - phi[k]))
         if linearise and not forward_step(n, a, g, h0, v0, x0, m, z):
-            return _SINGULAR, n
+            return _SINGULAR, n, _relative_max(residual, size)
     total = 0.0
     for k in range(4):
         total += residual[k] + size[k]
     if not math.isfinite(total):
-        return _INVALID, big_n
-    return _OK, -1
+        return _INVALID, big_n, math.inf
+    return _OK, -1, _relative_max(residual, size)
 
 
 @kernel(inline=True)
@@ -354,6 +354,11 @@ def _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
 def _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
     """``_pass`` for RK4, residual only."""
     return _pass(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
+#: The compiled passes by (scheme code, linearise).
+PASS_KERNELS = {(EULER, True): _linearise_euler, (EULER, False): _residual_euler,
+                (RK4, True): _linearise_rk4, (RK4, False): _residual_rk4}
 
 
 @kernel(inline=True)
@@ -412,15 +417,13 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
         if update <= tolerance and step_length == 1.0:
             # Only the residual can still be missing: check it alone first (no
             # Jacobian, no sweep); it usually ends the solve.
-            code, step = _sweep_pass(scheme, False, u, d, constants, h0, v0, x0, m, z,
-                                     residual_k, size_k)
-            residual = _relative_max(residual_k, size_k)
+            code, step, residual = _sweep_pass(scheme, False, u, d, constants, h0, v0, x0, m,
+                                               z, residual_k, size_k)
             if code == _OK and residual <= residual_tolerance:
                 history[count] = residual
                 return _CONVERGED, iterations, residual, update, count + 1, -1
-        code, step = _sweep_pass(scheme, True, u, d, constants, h0, v0, x0, m, z, residual_k,
-                                 size_k)
-        residual = _relative_max(residual_k, size_k) if code != _INVALID else math.inf
+        code, step, residual = _sweep_pass(scheme, True, u, d, constants, h0, v0, x0, m, z,
+                                           residual_k, size_k)
         if (iterations > 0 and residual > residual_tolerance
                 and residual > (1.0 - SUFFICIENT_DECREASE * step_length) * accepted):
             # Damping: go back halfway towards the previous iterate.
@@ -558,11 +561,11 @@ def resample(u, nodes):
 
 def _relative_residual(problem, u):
     """Return the relative residual of u (module docstring); inf when u is not valid."""
-    residual, size = np.empty(4), np.empty(4)
-    code, _ = _sweep_pass(problem.scheme, False, u, problem.horizon / (u.shape[1] - 1),
-                          problem.constants, problem.altitude, problem.speed, problem.x0,
-                          u.T, u.T, residual, size)
-    return _relative_max(residual, size) if code == _OK else math.inf
+    unused = np.empty((1, 4))       # m, z: a residual pass does not touch them
+    code, _, residual = PASS_KERNELS[problem.scheme, False](
+        u, problem.horizon / (u.shape[1] - 1), problem.constants, problem.altitude,
+        problem.speed, problem.x0, unused, unused, np.empty(4), np.empty(4))
+    return residual if code == _OK else math.inf
 
 
 def _warm_start(problem, previous, nodes):

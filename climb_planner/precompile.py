@@ -1,0 +1,128 @@
+"""Compile, or load from the cache, every kernel any solve can reach.
+
+``python -m climb_planner.precompile`` does it once, e.g. as a step of a
+container image build (the cache then ships in the image; see ``_jit``). The
+node calls ``precompile()`` before it says ``ready``, so no request ever waits
+for the compiler.
+
+Every kernel has one specialisation (all arguments are float64 arrays, floats
+and ints); ``precompile`` reaches all of them by running tiny solves down every
+path: both schemes, the coarse-grid ladder, a warm start and an unreachable
+target (the reachability search). With an empty cache it compiles the RK4
+passes and both forward marches in a second process while this one compiles
+the Euler passes and the sweep, then loads the other's work from the cache: two
+cores halve the wait. When the cache is complete (a marker file) it only loads.
+"""
+
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
+from .model import PAPER_AIRCRAFT
+from .schemes import EULER, MARCHES, RK4, SCHEMES
+from .solver import PASS_KERNELS, solve_climb, straight_line_guess
+from .sweep import back_substitute
+
+#: Written in the cache folder once every kernel is in it.
+COMPLETE_MARKER = 'complete'
+#: Printed by the helper process when the RK4 passes are in the cache.
+_PASSES_DONE = 'passes compiled'
+#: Whether this process has run ``precompile`` to the end.
+_done = False
+
+
+def _compile_passes(scheme):
+    """Compile the linearising and residual-only passes of one scheme."""
+    u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4)
+    coefficients = np.empty((5, 4))
+    for linearise in (True, False):
+        PASS_KERNELS[scheme, linearise](u, 10.0, PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0,
+                                        0.0, coefficients, coefficients, np.empty(4),
+                                        np.empty(4))
+
+
+def _solve_reachable():
+    """Run tiny solves down every path of a reachable target: ladder, Newton, warm start."""
+    for scheme in SCHEMES:
+        first = solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme)
+        solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme, initial_guess=first)
+
+
+def _solve_unreachable():
+    """Run a tiny solve of an unreachable target (the reachability search), both schemes."""
+    for scheme in SCHEMES:
+        solve_climb(60000.0, 960.0, 40.0, nodes=16, scheme=scheme)
+
+
+def _compile_march(scheme):
+    """Compile the forward march of one scheme (the reachability search)."""
+    MARCHES[scheme](1.0, 0.0, 960.0, 0.0, 10.0, 4, PAPER_AIRCRAFT.kernel_constants())
+
+
+def _helper():
+    """Body of the helper process: the RK4 passes, then the RK4 march."""
+    _compile_passes(RK4)
+    print(_PASSES_DONE, flush=True)
+    _compile_march(RK4)
+
+
+def _start_helper():
+    """Start the helper process (this very package, whatever the working directory)."""
+    code = (f'import sys; sys.path.insert(0, {str(PACKAGE_DIRECTORY.parent)!r}); '
+            'from climb_planner.precompile import _helper; _helper()')
+    try:
+        return subprocess.Popen([sys.executable, '-c', code], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.PIPE, text=True)
+    except OSError:
+        return None
+
+
+def precompile():
+    """Make every kernel ready in this process; return the seconds it took.
+
+    Without numba (or with ``NUMBA_DISABLE_JIT=1``) there is nothing to compile;
+    a second call has nothing left to do either.
+    """
+    global _done
+    started = time.perf_counter()
+    if _done or numba is None or numba.config.DISABLE_JIT:
+        return 0.0
+    marker = None if CACHE_DIRECTORY is None else os.path.join(CACHE_DIRECTORY,
+                                                               COMPLETE_MARKER)
+    helper = None
+    if marker is not None and not os.path.exists(marker) and (os.cpu_count() or 1) > 1:
+        helper = _start_helper()
+    try:
+        back_substitute(np.zeros((2, 4)), np.zeros((2, 4)), 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
+                        np.empty(4))
+        _compile_passes(EULER)
+        _compile_march(EULER)
+        if helper is not None:
+            helper.stdout.readline()    # the RK4 passes are cached (or the helper died)
+        _solve_reachable()              # compiles Newton; loads the RK4 passes
+        if helper is not None:
+            helper.wait()               # the marches are cached (or the helper died)
+        _solve_unreachable()
+    finally:
+        if helper is not None and helper.poll() is None:
+            helper.kill()
+            helper.wait()
+    if marker is not None:
+        with open(marker, 'w') as stream:
+            stream.write('every kernel of this key is cached\n')
+    _done = True
+    return time.perf_counter() - started
+
+
+def main():
+    """Entry point of ``python -m climb_planner.precompile``."""
+    seconds = precompile()
+    print(f'climb_planner kernels ready in {seconds:.2f} s; cache: {CACHE_DIRECTORY}')
+
+
+if __name__ == '__main__':
+    main()
