@@ -10,12 +10,14 @@ setup(
     packages=find_packages(exclude=['test', 'benchmarks']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'LICENSE']),
         ('share/' + package_name + '/config', ['config/climb_planner.yaml']),
     ],
     # Dependencies come from package.xml (rosdep / colcon) or from
     # requirements.txt (pip): setup.py pulls nothing from PyPI.
     install_requires=['setuptools'],
+    # What `colcon test` looks for to run the suite with pytest (not installed by pip).
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='climb_planner developers',
     maintainer_email='dev@climb-planner.local',
@@ -25,7 +27,7 @@ setup(
     entry_points={
         'console_scripts': [
             'climb_planner = climb_planner.cli:main',
-            'climb_planner_node = climb_planner.node:main',
+            'climb_planner_node = climb_planner.entry:node',
         ],
     },
 )

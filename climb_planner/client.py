@@ -6,6 +6,7 @@ import time
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64MultiArray
 
 from . import messages
@@ -60,6 +61,8 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
     """
     rclpy.init(args=[])
     client_node = rclpy.create_node(f'climb_planner_call_{os.getpid()}')
+    executor = SingleThreadedExecutor()
+    executor.add_node(client_node)
     try:
         received = []
         client_node.create_subscription(Float64MultiArray, f'{node}/trajectory',
@@ -70,8 +73,8 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
         if not client.wait_for_service(timeout_sec=timeout):
             raise CallError(f'service {node}/plan not available after {timeout:g} s')
         future = client.call_async(plan_request(inputs))
-        rclpy.spin_until_future_complete(client_node, future,
-                                         timeout_sec=max(0.0, deadline - time.monotonic()))
+        executor.spin_until_future_complete(future,
+                                            timeout_sec=max(0.0, deadline - time.monotonic()))
         if not future.done():
             raise CallError(f'no response from {node}/plan within {timeout:g} s')
         result = future.result().result
@@ -81,9 +84,10 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
             for message in received:
                 if messages.matches(result.reason, message):
                     return messages.solution_from_messages(result.reason, message)
-            rclpy.spin_once(client_node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         raise CallError(f'planned ({result.reason}) but no matching {node}/trajectory '
                         f'within {timeout:g} s')
     finally:
+        executor.shutdown()         # stop spinning before the node goes
         client_node.destroy_node()
         rclpy.try_shutdown()

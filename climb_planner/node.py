@@ -16,7 +16,6 @@ come faster than paths can be built, only the newest plan's path is published.
 
 import contextlib
 import os
-import signal
 import sys
 import threading
 import traceback
@@ -35,6 +34,7 @@ from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from . import messages
+from .entry import StopSignals
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 from .precompile import precompile
 from .solver import check_input, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
@@ -163,6 +163,11 @@ class ClimbPlannerNode(Node):
                 self._busy -= 1
                 self._idle.notify_all()
 
+    @property
+    def stopping(self):
+        """Whether ``close`` was called: callbacks that start now do nothing."""
+        return self._closing
+
     def close(self, timeout):
         """Start no more callbacks; wait up to ``timeout`` s for running ones; True if none."""
         with self._idle:
@@ -235,73 +240,70 @@ class ClimbPlannerNode(Node):
         return response
 
 
-class _Signals:
-    """SIGINT and SIGTERM handling: the first one stops the node; later ones are ignored.
+def serve(node, stop):
+    """Spin ``node`` until ``stop`` (a threading.Event) is set, then stop it in order.
 
-    rclpy's own handlers are not used (``SignalHandlerOptions.NO``): they only
-    wake its executors and leave the stopping to Python's KeyboardInterrupt,
-    which never comes when SIGINT was ignored at exec, as it is for a command
-    started with ``&`` by a non-interactive shell (the node then hung in
-    rcl_wait); and they shut the context down from another thread while
-    executor threads still use it. Here a signal sets an event; the main thread,
-    which only waits on that event, then stops the node in order.
+    The executor spins in a thread of its own; the calling thread only waits on
+    ``stop``, so a signal handler (which runs in the main thread) is never held
+    up by rcl_wait. Stopping: no new callbacks are dispatched, the callbacks of
+    the node still running (a plan) get up to STOP_TIMEOUT s to finish, then
+    the executor is shut down. The caller destroys the node afterwards: never
+    while an executor thread may still use it.
+
+    Returns
+    -------
+    (int, bool)
+        Exit status (1 when the executor failed) and whether the node was idle
+        when it stopped.
     """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self):
-        self.stop = threading.Event()
-        self.starting = True
-        for number in self.SIGNALS:
-            signal.signal(number, self._handle)
-
-    def _handle(self, number, frame):
-        first = not self.stop.is_set()
-        self.stop.set()
-        if first and self.starting:
-            raise KeyboardInterrupt     # abandon start-up (e.g. a compile) at once
-
-
-def main(args=None):
-    """Run the node until SIGINT or SIGTERM (console script ``climb_planner_node``).
-
-    Stopping: no new callbacks are dispatched, the plan in flight (if any) is
-    let finish for up to STOP_TIMEOUT s, then the node is destroyed and rclpy
-    shut down; exit status 0.
-    """
-    signals = _Signals()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = executor = spinner = None
+    executor = MultiThreadedExecutor(num_threads=4)   # plan, path, parameters, spare
+    executor.add_node(node)
     stopped = Future()
-    status = 0
+    failed = []
+
+    def spin():
+        try:
+            executor.spin_until_future_complete(stopped)
+        except BaseException:       # a broken executor must stop the process, not hang it
+            node.get_logger().fatal(traceback.format_exc())
+            failed.append(True)
+        stop.set()                  # also when rclpy was shut down from outside
+
+    spinner = threading.Thread(target=spin, name='executor')
+    spinner.start()
     try:
-        node = ClimbPlannerNode()
-        executor = MultiThreadedExecutor(num_threads=4)   # plan, path, parameters, spare
-        executor.add_node(node)
+        stop.wait()
+    finally:
+        stopped.set_result(None)
+        spinner.join()
+        idle = node.close(STOP_TIMEOUT)
+        executor.shutdown()
+    return (1 if failed else 0), idle
 
-        def spin():
-            nonlocal status
-            try:
-                executor.spin_until_future_complete(stopped)
-            except BaseException:   # a broken executor must stop the process, not hang it
-                node.get_logger().fatal(traceback.format_exc())
-                status = 1
-            signals.stop.set()      # also when rclpy was shut down from outside
 
-        spinner = threading.Thread(target=spin, name='executor')
-        spinner.start()
-        signals.starting = False
-        signals.stop.wait()
+def main(args=None, signals=None):
+    """Run the node until SIGINT or SIGTERM; return the exit status (0 after a signal).
+
+    ``signals`` is the ``entry.StopSignals`` the console script installed first
+    thing (one is installed here otherwise). The long part of a start, loading
+    or compiling the kernels, comes first, before rclpy and the node exist: a
+    signal then abandons it at once and leaves nothing to clean up. From then
+    on a signal only sets ``signals.stop``, and ``serve`` stops in order.
+    """
+    signals = signals or StopSignals()
+    try:
+        precompile()
     except KeyboardInterrupt:       # a signal during start-up
-        pass
+        return 0
     finally:
         signals.starting = False
-        if spinner is not None:
-            stopped.set_result(None)
-            spinner.join()
-        idle = node is None or node.close(STOP_TIMEOUT)
-        if executor is not None:
-            executor.shutdown()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    status, idle = 0, True
+    try:
+        node = ClimbPlannerNode()
+        status, idle = serve(node, signals.stop)
+    finally:
         if node is not None:
             if not idle:
                 node.get_logger().warning(
@@ -309,7 +311,8 @@ def main(args=None):
             node.destroy_node()
         rclpy.try_shutdown()
     if not idle:
-        # The worker thread is still solving; its result has nowhere to go.
+        # A worker thread is still solving; its result has nowhere to go, and
+        # waiting for it would hold up the exit.
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)

@@ -15,6 +15,7 @@ from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
 
@@ -22,8 +23,14 @@ from std_msgs.msg import Float64MultiArray
 def node_command(*ros_args):
     """Return the planner command: its console script, or ``python -m`` when not on PATH."""
     script = shutil.which('climb_planner_node')
-    command = [script] if script else [sys.executable, '-m', 'climb_planner.node']
+    command = [script] if script else [sys.executable, '-m', 'climb_planner.entry']
     return command + (['--ros-args', *ros_args] if ros_args else [])
+
+
+def tool_command():
+    """Return the ``climb_planner`` command line tool: its console script, or ``python -m``."""
+    script = shutil.which('climb_planner')
+    return [script] if script else [sys.executable, '-m', 'climb_planner.cli']
 
 
 class PlannerProcess:
@@ -47,11 +54,24 @@ class PlannerProcess:
             texts.append(stream.read())
         return tuple(texts)
 
-    def interrupt(self, timeout=20.0):
-        """Send SIGINT, wait; return (exit status, stdout, stderr)."""
-        self.process.send_signal(signal.SIGINT)
+    def wait_for_output(self, text, timeout=120.0):
+        """Block until ``text`` is in the node's output (True) or it exits or times out."""
+        deadline = time.monotonic() + timeout
+        while text not in ''.join(self.output()):
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                return text in ''.join(self.output())
+            time.sleep(0.02)
+        return True
+
+    def signal(self, number, timeout=20.0):
+        """Send signal ``number``, wait for the exit; return (exit status, stdout, stderr)."""
+        self.process.send_signal(number)
         self.process.wait(timeout=timeout)
         return (self.process.returncode, *self.output())
+
+    def interrupt(self, timeout=20.0):
+        """Send SIGINT, wait; return (exit status, stdout, stderr)."""
+        return self.signal(signal.SIGINT, timeout)
 
     def kill(self):
         if self.process.poll() is None:
@@ -64,6 +84,9 @@ class PlannerClient:
 
     def __init__(self, planner='/climb_planner'):
         self.node = rclpy.create_node(f'tester_{os.getpid()}_{time.monotonic_ns()}')
+        # An executor of its own, shut down before the node is destroyed (``close``).
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
         self.planner = planner
         self.client = self.plan_client()
         self.parameters = AsyncParameterClient(self.node, planner)
@@ -90,8 +113,13 @@ class PlannerClient:
         while not predicate():
             if time.monotonic() > deadline:
                 return False
-            rclpy.spin_once(self.node, timeout_sec=0.05)
+            self.executor.spin_once(timeout_sec=0.05)
         return True
+
+    def close(self):
+        """Stop spinning, then destroy the node (never the other way round)."""
+        self.executor.shutdown()
+        self.node.destroy_node()
 
     def wait_for_planner(self, timeout=30.0):
         assert self.client.wait_for_service(timeout_sec=timeout), 'planner service not up'
@@ -127,7 +155,7 @@ def running_planner(*ros_args, planner='/climb_planner'):
         yield process, client
     finally:
         process.kill()
-        client.node.destroy_node()
+        client.close()
 
 
 def raw_parameter(name, kind, **values):

@@ -1,10 +1,15 @@
 """Hypothesis strategies for ~/plan requests and parameter values of every ParameterValue type."""
 
+import functools
+
 from climb_planner.messages import REQUEST_FIELDS
 from hypothesis import strategies as st
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 
 T = ParameterType
+#: Text without NUL: ROS strings are C strings, a NUL would end them in transit
+#: (the node would see a shorter name or value than the test meant to send).
+text = functools.partial(st.text, st.characters(exclude_characters='\x00'))
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                    st.sampled_from([0.0, -0.0, -1.0, 1e308, -1e308, 5e-324]))
 integers = st.one_of(st.integers(-2 ** 63, 2 ** 63 - 1), st.integers(-5, 3000))
@@ -18,7 +23,7 @@ def _values():
         st.builds(lambda v: ParameterValue(type=T.PARAMETER_INTEGER, integer_value=v), integers),
         st.builds(lambda v: ParameterValue(type=T.PARAMETER_DOUBLE, double_value=v), floats),
         st.builds(lambda v: ParameterValue(type=T.PARAMETER_STRING, string_value=v),
-                  st.one_of(st.text(max_size=40), st.sampled_from(['euler', 'rk4', 'map']))),
+                  st.one_of(text(max_size=40), st.sampled_from(['euler', 'rk4', 'map']))),
         st.builds(lambda v: ParameterValue(type=T.PARAMETER_BYTE_ARRAY,
                                            byte_array_value=[bytes([b]) for b in v]),
                   st.lists(st.integers(0, 255), max_size=5)),
@@ -30,7 +35,7 @@ def _values():
         st.builds(lambda v: ParameterValue(type=T.PARAMETER_DOUBLE_ARRAY, double_array_value=v),
                   st.lists(floats, max_size=5)),
         st.builds(lambda v: ParameterValue(type=T.PARAMETER_STRING_ARRAY, string_array_value=v),
-                  st.lists(st.text(max_size=10), max_size=5)),
+                  st.lists(text(max_size=10), max_size=5)),
     )
 
 
@@ -86,7 +91,7 @@ def plan_requests(draw):
             value = draw(good_value(name)) if draw(st.floats(0, 1)) < 0.85 else draw(values())
             parameters.append(Parameter(name=name, value=value))
     if draw(st.floats(0, 1)) < 0.15:                    # unknown names
-        for name in draw(st.lists(st.text(max_size=20), min_size=1, max_size=3)):
+        for name in draw(st.lists(text(max_size=20), min_size=1, max_size=3)):
             parameters.append(Parameter(name=name, value=draw(values())))
     if parameters and draw(st.floats(0, 1)) < 0.1:      # a duplicate
         parameters.append(draw(st.sampled_from(parameters)))

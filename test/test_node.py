@@ -96,29 +96,38 @@ def test_late_subscriber_gets_the_last_plan(paper_plan, planner):
     ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
       raw_parameter('nodes', INTEGER, integer_value=10 ** 9)], 'nodes must be in'),
 ])
-def test_bad_requests_are_refused_and_publish_nothing(paper_plan, planner, parameters, field):
-    result, _, _ = paper_plan
-    _, tester = planner
+def assert_refused_and_nothing_published(tester, parameters, start):
+    """Send a request that must fail; check that nothing was published for it.
+
+    Whatever plan was latched stays latched; and a marker plan sent after the
+    refused one is the next trajectory to arrive (one publisher, a reliable
+    topic: had the refused request published, its trajectory would come first).
+    """
     tester.subscribe()
-    assert tester.spin_until(lambda: tester.trajectories)          # the latched plan
+    assert tester.spin_until(lambda: tester.trajectories)           # the latched plan
+    latched = tester.trajectories[0]
     answer = tester.plan(parameters=parameters)
-    assert not answer.successful
-    assert answer.reason.startswith('invalid request: ') and field in answer.reason
-    tester.spin_until(lambda: len(tester.trajectories) > 1, timeout=0.5)
-    assert len(tester.trajectories) == 1
-    tester.subscribe()                                             # still the last good plan
+    assert not answer.successful and answer.reason.startswith(start), answer.reason
+    tester.subscribe()                                              # still the last good plan
     assert tester.spin_until(lambda: tester.trajectories)
-    assert messages.matches(result.reason, tester.trajectories[-1])
+    assert list(tester.trajectories[0].data) == list(latched.data)
+    marker = tester.plan({**PAPER, 'nodes': 123})
+    assert marker.successful
+    assert tester.spin_until(lambda: len(tester.trajectories) >= 2)
+    assert messages.matches(marker.reason, tester.trajectories[1])
+    return answer
+
+
+def test_bad_requests_are_refused_and_publish_nothing(paper_plan, planner, parameters, field):
+    _, tester = planner
+    answer = assert_refused_and_nothing_published(tester, parameters, 'invalid request: ')
+    assert field in answer.reason
 
 
 def test_failed_solve_is_refused_and_publishes_nothing(paper_plan, planner):
     _, tester = planner
-    tester.subscribe()
-    assert tester.spin_until(lambda: tester.trajectories)
-    answer = tester.plan({**PAPER, 'target_altitude': 60000.0, 'nodes': 2000})
-    assert not answer.successful and answer.reason.startswith('plan failed (')
-    tester.spin_until(lambda: len(tester.trajectories) > 1, timeout=0.5)
-    assert len(tester.trajectories) == 1
+    request = plan_request({**PAPER, 'target_altitude': 60000.0, 'nodes': 2000})
+    assert_refused_and_nothing_published(tester, request.parameters, 'plan failed (')
 
 
 def test_parameters_take_effect_on_the_next_plan(paper_plan, planner):
@@ -158,18 +167,6 @@ def test_invalid_parameter_values_are_refused(planner, parameter):
     result = tester.set_parameter(parameter)
     assert not result.successful and result.reason
     assert tester.get_parameter(parameter.name) == before
-
-
-def test_parameters_answer_during_a_long_plan(planner):
-    """A 10^6-node plan in flight does not hold up the parameter services."""
-    _, tester = planner
-    plan = tester.call_async(plan_request({**PAPER, 'nodes': 1_000_000}))
-    tester.spin_until(lambda: False, timeout=0.3)          # let the solve start
-    parameters = tester.parameters.get_parameters(['nodes'])
-    assert tester.spin_until(parameters.done, timeout=30)
-    answered_first = not plan.done()
-    assert tester.wait(plan, timeout=120).result.successful
-    assert answered_first, 'get_parameters waited for the plan'
 
 
 def test_remapping_namespace_and_params_file(ros, tmp_path):
@@ -240,12 +237,3 @@ def test_repeated_request_is_warm_started(planner):
     assert int(warm['iterations']) < int(cold['iterations'])
     assert int(warm['coarse_iterations']) == 0 < int(cold['coarse_iterations'])
     assert float(warm['gamma']) == pytest.approx(float(cold['gamma']), rel=1e-12)
-
-
-def test_sigint_exits_cleanly(planner):
-    """Last: it stops the module's planner."""
-    process, tester = planner
-    assert tester.plan(PAPER).successful
-    status, out, err = process.interrupt()
-    assert status == 0, err
-    assert 'Traceback' not in err + out

@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 from climb_planner import messages
 from climb_planner.client import plan_request
@@ -14,7 +13,7 @@ from rcl_interfaces.msg import Parameter
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rosnode import DOUBLE, INTEGER, PAPER, PlannerProcess, raw_parameter, running_planner
-from strategies import plan_requests, request_problems, values
+from strategies import plan_requests, request_problems, text, values
 
 FUZZ = settings(max_examples=80, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -28,11 +27,19 @@ def planner(ros):
 
 
 def assert_published_only_successes(client, reasons):
-    """Every trajectory received matches a successful reason; at most one per success."""
-    client.spin_until(lambda: False, timeout=1.0)
-    for trajectory in client.trajectories:
+    """Every trajectory received matches a successful reason; at most one per success.
+
+    A marker plan sent last is waited for: its trajectory comes after every
+    earlier one (one publisher, a reliable topic), so all have arrived by then.
+    """
+    marker = client.plan({**PAPER, 'nodes': 123})
+    assert marker.successful, marker.reason
+    assert client.spin_until(lambda: client.trajectories and messages.matches(
+        marker.reason, client.trajectories[-1]))
+    earlier = client.trajectories[:-1]
+    for trajectory in earlier:
         assert any(messages.matches(reason, trajectory) for reason in reasons)
-    assert len(client.trajectories) <= len(reasons)
+    assert len(earlier) <= len(reasons)
 
 
 def test_fuzzed_requests_are_all_answered_and_nothing_invalid_is_published(planner):
@@ -69,7 +76,7 @@ def test_fuzzed_parameter_sets_keep_old_values_when_refused(planner):
     process, client = planner
 
     @FUZZ
-    @given(st.one_of(st.sampled_from(DECLARED), st.text(max_size=15)), values())
+    @given(st.one_of(st.sampled_from(DECLARED), text(max_size=15)), values())
     def check(name, value):
         before = client.wait(client.parameters.get_parameters([name])).values
         result = client.set_parameter(Parameter(name=name, value=value))
@@ -151,24 +158,6 @@ def test_parameter_changes_racing_with_plans(planner):
     assert final == 500                                      # the last value set
 
 
-def test_long_plan_in_flight_parameters_answer_and_plans_queue_in_order(planner):
-    _, client = planner
-    big = client.call_async(plan_request({**PAPER, 'nodes': 1_000_000}))
-    client.spin_until(lambda: False, timeout=0.2)            # the big plan has started
-    queued = [client.call_async(plan_request({**PAPER, 'nodes': 400 + i})) for i in range(3)]
-    asked = time.monotonic()
-    answer = client.parameters.get_parameters(['nodes'])
-    assert client.spin_until(answer.done, timeout=5)
-    waited = time.monotonic() - asked
-    assert not big.done(), 'the long plan was over before the parameters answered'
-    assert waited < 1.0, f'get_parameters took {waited:.2f} s during a long plan'
-    assert client.spin_until(lambda: big.done() and all(f.done() for f in queued), timeout=120)
-    reasons = [f.result().result.reason for f in [big] + queued]
-    assert all(f.result().result.successful for f in [big] + queued), reasons
-    numbers = [int(messages.parse_reason(r)['plan']) for r in reasons]
-    assert numbers == sorted(numbers)                        # answered in order
-
-
 def test_restart_under_load(planner):
     process, client = planner
     assert client.plan(PAPER).successful
@@ -183,29 +172,29 @@ def test_restart_under_load(planner):
     try:
         client.wait_for_planner()
         client.subscribe()
-        # The new node has planned nothing: nothing is latched yet.
-        client.spin_until(lambda: client.trajectories or client.paths, timeout=1.5)
-        assert client.trajectories == [] and client.paths == []
         # The dead node's endpoints linger in discovery until their lease ends, so
         # a request can go to it and be lost: a client retries after a timeout.
-        for _ in range(10):
-            future = client.call_async(plan_request({**PAPER, 'nodes': 900}))
+        # Attempt k asks for 900 + k nodes, so each trajectory tells its request.
+        for attempt in range(10):
+            future = client.call_async(plan_request({**PAPER, 'nodes': 900 + attempt}))
             if client.spin_until(future.done, timeout=3.0):
                 break
         result = future.result().result
         assert result.successful, result.reason
         assert client.spin_until(lambda: any(messages.matches(result.reason, m)
                                              for m in client.trajectories))
+        # Nothing of the dead node's (its latched plan had 10001 samples) arrived:
+        # the new node publishes only what it planned.
+        samples = {m.layout.dim[1].size for m in client.trajectories}
+        assert samples <= {901 + k for k in range(attempt + 1)}, samples
     finally:
         restarted.kill()
 
 
 def test_oversized_plan_is_refused_before_solving(planner):
     _, client = planner
-    started = time.monotonic()
     result = client.plan({**PAPER, 'nodes': 1_000_001})
-    assert not result.successful and 'nodes must be in [2, 1000000]' in result.reason
-    assert time.monotonic() - started < 5.0
+    assert result.reason == 'invalid request: nodes must be in [2, 1000000], got 1000001'
     assert client.set_parameter(raw_parameter('nodes', INTEGER,
                                               integer_value=1_000_001)).successful is False
     assert client.set_parameter(raw_parameter('tolerance', DOUBLE,

@@ -1,0 +1,145 @@
+"""The package builds and tests with colcon as on a ROS machine; pip's quick start holds too."""
+
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='module')
+def install(tmp_path_factory):
+    colcon = colcon_command()
+    workspace = tmp_path_factory.mktemp('ws')
+    (workspace / 'src').mkdir()
+    shutil.copytree(ROOT, workspace / 'src' / 'climb_planner',
+                    ignore=shutil.ignore_patterns('.git', '.venv', 'build', 'install', 'log',
+                                                  '__pycache__', '*.egg-info'))
+    done = subprocess.run([colcon, 'build', '--packages-select', 'climb_planner'],
+                          cwd=workspace, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return workspace / 'install' / 'climb_planner'
+
+
+def colcon_command():
+    """Return the colcon executable; skip without it, but fail in CI (a skip hides a break)."""
+    colcon = shutil.which('colcon', path=os.path.dirname(sys.executable)) or shutil.which('colcon')
+    if colcon is None:
+        if os.environ.get('CI'):
+            pytest.fail('colcon is not installed, and CI must build with it')
+        pytest.skip('colcon is not installed (pip install colcon-common-extensions)')
+    return colcon
+
+
+def test_colcon_test_runs_the_suite(install):
+    """`colcon test` runs pytest on the package's tests and `colcon test-result` counts them."""
+    workspace = install.parents[1]
+    colcon = colcon_command()
+    done = subprocess.run([colcon, 'test', '--packages-select', 'climb_planner',
+                           '--pytest-args', 'test/test_model.py'],
+                          cwd=workspace, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    result = subprocess.run([colcon, 'test-result', '--all'], cwd=workspace,
+                            capture_output=True, text=True, timeout=60)
+    collected = subprocess.run([sys.executable, '-m', 'pytest', '--collect-only', '-q',
+                                'test/test_model.py'], cwd=ROOT, capture_output=True,
+                               text=True, timeout=120)
+    count = sum('::' in line for line in collected.stdout.splitlines())
+    assert count > 0
+    assert f'Summary: {count} tests, 0 errors, 0 failures, 0 skipped' in result.stdout, (
+        result.stdout + result.stderr)
+
+
+def test_installed_files(install):
+    assert (install / 'share/ament_index/resource_index/packages/climb_planner').is_file()
+    assert (install / 'share/climb_planner/package.xml').read_text() == (
+        ROOT / 'package.xml').read_text()
+    assert (install / 'share/climb_planner/config/climb_planner.yaml').read_text() == (
+        ROOT / 'config/climb_planner.yaml').read_text()
+    assert (install / 'share/climb_planner/LICENSE').read_text() == (ROOT / 'LICENSE').read_text()
+    for executable in ('climb_planner_node', 'climb_planner'):
+        assert os.access(install / 'lib/climb_planner' / executable, os.X_OK), executable
+
+
+def test_installed_cli_solves(install):
+    site = next(install.glob('lib/python3*/site-packages'))
+    env = dict(os.environ, PYTHONPATH=str(site))
+    done = subprocess.run(
+        [sys.executable, str(install / 'lib/climb_planner/climb_planner'), 'solve',
+         '--target-altitude', '35000', '--initial-speed', '960', '--horizon', '40',
+         '--nodes', '300', '--json'], capture_output=True, text=True, env=env, timeout=300,
+        cwd=install)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)['converged'] is True
+    # The installed copy, not the checkout, did the work.
+    probe = subprocess.run(
+        [sys.executable, '-c', 'import climb_planner; print(climb_planner.__file__)'],
+        capture_output=True, text=True, env=env, cwd=install)
+    assert probe.stdout.startswith(str(site))
+
+
+def test_yaml_lists_every_parameter_with_its_default():
+    from climb_planner.node import AIRCRAFT_PARAMETERS, OUTPUT_PARAMETERS, SOLVER_PARAMETERS
+    import yaml
+
+    def flatten(tree, prefix=''):
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                yield from flatten(value, prefix + key + '.')
+            else:
+                yield prefix + key, value
+    listed = dict(flatten(yaml.safe_load((ROOT / 'config/climb_planner.yaml').read_text())
+                          ['/**']['ros__parameters']))
+    declared = {name: default for name, (default, _, _) in
+                {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}.items()}
+    assert listed == declared
+
+
+QUICK_START_SOLVE = ('from climb_planner import solve_climb; '
+                     's = solve_climb(35000.0, 960.0, 40.0, nodes=300); print(s.converged)')
+
+
+def test_quick_start_commands_in_order_in_one_clone(tmp_path):
+    """README command 1 (pip install ., a solve), then command 2 (pip install -e .).
+
+    Both in one clone, as a newcomer runs them; afterwards the library imports
+    from any folder. (Dependencies come from this environment, so that only the
+    package itself is installed: the part that broke.)
+    """
+    clone = tmp_path / 'clone'
+    shutil.copytree(ROOT, clone, ignore=shutil.ignore_patterns(
+        '.git', '.venv', 'build', 'install', 'log', '__pycache__', '*.egg-info'))
+    venv = tmp_path / 'venv'
+    subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
+    python = str(venv / 'bin' / 'python')
+    site = subprocess.run([python, '-c', 'import sysconfig; print(sysconfig.get_path("purelib"))'],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    ours = subprocess.run([sys.executable, '-c', 'import numpy, os; '
+                           'print(os.path.dirname(os.path.dirname(numpy.__file__)))'],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    pathlib.Path(site, 'dependencies.pth').write_text(ours + '\n')
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    env = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path / 'cache')}
+    env.pop('NUMBA_CACHE_DIR', None)
+
+    def run(*args, cwd=clone):
+        done = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=600,
+                              env=env)
+        assert done.returncode == 0, done.stdout + done.stderr
+        return done.stdout.strip()
+
+    pip = [python, '-m', 'pip', 'install', '-q', '--no-deps']
+    run(*pip, '.')
+    assert run(python, '-c', QUICK_START_SOLVE, cwd=elsewhere) == 'True'
+    run(*pip, '-e', '.')
+    assert not pathlib.Path(site, 'climb_planner').exists()     # nothing left behind
+    assert run(python, '-c', QUICK_START_SOLVE, cwd=elsewhere) == 'True'
+    where = run(python, '-c', 'import climb_planner; print(climb_planner.__file__)',
+                cwd=elsewhere)
+    assert where == str(clone / 'climb_planner' / '__init__.py')

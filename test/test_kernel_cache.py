@@ -1,0 +1,132 @@
+"""Kernels: compiled before the node is ready, cached outside the package, never stale."""
+
+import json
+import os
+import pathlib
+import shutil
+import stat
+import subprocess
+import sys
+
+from climb_planner import _jit
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+needs_numba = pytest.mark.skipif(_jit.numba is None or _jit.numba.config.DISABLE_JIT,
+                                 reason='the kernels run as plain Python')
+
+#: After precompile(): every request a user can make, and the kernels' signatures.
+NO_COMPILE_AFTER_PRECOMPILE = """
+import dataclasses, json
+import numpy as np
+from climb_planner import model, precompile, schemes, solver, sweep
+from climb_planner import PAPER_AIRCRAFT, solve_climb
+
+def signatures():
+    return {f'{m.__name__}.{n}': len(k.signatures) for m in (model, schemes, sweep, solver)
+            for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
+
+precompile.precompile()
+before = signatures()
+heavy = dataclasses.replace(PAPER_AIRCRAFT, mass=300000.0, wing_area=3000.0)
+for scheme in ('euler', 'rk4'):
+    last = None
+    for nodes in (2, 3, 7, 99, 100, 801, 6400, 20001):
+        last = solve_climb(35000.0, 960.0, 40.0, nodes=nodes, scheme=scheme) or last
+        solve_climb(34000.0, 950.0, 41.0, nodes=nodes + 1, scheme=scheme, initial_guess=last)
+    solve_climb(40000.0, 960.0, 40.0, nodes=500, scheme=scheme)              # unreachable
+    solve_climb(np.float32(30000.0), np.float64(900.0), np.int64(40), nodes=np.int64(300),
+                scheme=scheme, aircraft=heavy, initial_altitude=1000, initial_x=-5.0)
+    solve_climb(0.0, 900.0, 60.0, initial_altitude=30000.0, scheme=scheme)  # descent
+    solve_climb(35000.0, 960.0, 40.0, nodes=500, max_iterations=1, scheme=scheme)
+    solve_climb(35000.0, 960.0, 40.0, nodes=500, tolerance=1e-3, residual_tolerance=1e-4,
+                scheme=scheme)
+    solve_climb(37630.0, 960.0, 40.0, scheme=scheme)                          # near the bound
+print(json.dumps({'before': before, 'after': signatures()}))
+"""
+
+
+@needs_numba
+def test_every_request_finds_its_kernels_compiled():
+    done = subprocess.run([sys.executable, '-c', NO_COMPILE_AFTER_PRECOMPILE],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result['after'] == result['before']
+    compiled = {name for name, count in result['before'].items() if count}
+    assert {'climb_planner.' + name for name in (
+        'solver._newton', 'solver._linearise_euler', 'solver._residual_rk4',
+        'schemes.march_rk4', 'sweep.back_substitute')} <= compiled
+    assert all(count <= 1 for count in result['before'].values()), result['before']
+
+
+@needs_numba
+def test_every_kernel_releases_the_gil():
+    from climb_planner import model, schemes, solver, sweep
+    kernels = [k for m in (model, schemes, solver, sweep) for k in vars(m).values()
+               if hasattr(k, 'targetoptions')]
+    assert len(kernels) >= 10
+    assert all(k.targetoptions.get('nogil') for k in kernels)
+
+
+def copy_package(target):
+    """Copy the package sources (no caches) to ``target``/climb_planner; return that."""
+    destination = target / 'climb_planner'
+    shutil.copytree(ROOT / 'climb_planner', destination,
+                    ignore=shutil.ignore_patterns('__pycache__'))
+    return destination
+
+
+def probe(package_parent, code, **env):
+    """Run ``code`` with ``package_parent`` first on sys.path; return its stdout."""
+    done = subprocess.run(
+        [sys.executable, '-c', f'import sys; sys.path.insert(0, {str(package_parent)!r}); '
+         + code], capture_output=True, text=True, timeout=600, cwd=package_parent,
+        env={**os.environ, **env})
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+KEY = 'from climb_planner import _jit; print(_jit.cache_key(), _jit.CACHE_DIRECTORY)'
+
+
+def test_key_follows_every_source_file(tmp_path):
+    """Editing any module (an inlined callee in another file too) selects a new folder."""
+    package = copy_package(tmp_path)
+    key, folder = probe(tmp_path, KEY).split()
+    assert key in folder and not folder.startswith(str(package))
+    for name in ('model.py', 'schemes.py', 'sweep.py'):
+        with open(package / name, 'a') as stream:
+            stream.write('\n# edited\n')
+        edited, _ = probe(tmp_path, KEY).split()
+        assert edited != key, name
+        key = edited
+
+
+def test_numba_cache_dir_wins_and_the_package_stays_clean(tmp_path):
+    package = copy_package(tmp_path / 'install')
+    chosen = tmp_path / 'chosen'
+    _, folder = probe(package.parent, KEY, NUMBA_CACHE_DIR=str(chosen)).split()
+    assert folder.startswith(str(chosen / 'climb_planner'))
+
+
+@needs_numba
+def test_read_only_install_location_works_and_gets_no_cache(tmp_path):
+    """A solve from a read-only copy of the package: cached elsewhere, nothing written there."""
+    package = copy_package(tmp_path / 'install')
+    cache = tmp_path / 'cache'
+    for path in [package, *package.rglob('*')]:
+        path.chmod(path.stat().st_mode & ~(stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH))
+    try:
+        out = probe(package.parent, 'import sys; sys.dont_write_bytecode = True; '
+                    'from climb_planner import solve_climb, _jit; '
+                    's = solve_climb(35000.0, 960.0, 40.0, nodes=300); '
+                    'print(s.converged, _jit.CACHE_DIRECTORY)',
+                    XDG_CACHE_HOME=str(cache), NUMBA_CACHE_DIR='')
+    finally:
+        for path in [package, *package.rglob('*')]:
+            path.chmod(path.stat().st_mode | stat.S_IWUSR)
+    converged, folder = out.split()
+    assert converged == 'True' and folder.startswith(str(cache))
+    assert list(cache.rglob('*.nbi'))
+    assert not (package / '__pycache__').exists()
