@@ -6,20 +6,26 @@ signal in that window is not lost. That matters for a node started with ``&``
 by a non-interactive shell, which starts it with SIGINT ignored.
 """
 
+import contextlib
+import os
 import signal
 import sys
-import threading
 
 
 class StopSignals:
-    """SIGINT and SIGTERM handling: the first one stops the node; later ones are ignored.
+    """SIGINT and SIGTERM handling: the first one stops the node; later ones change nothing.
 
     rclpy's own handlers are not used (``SignalHandlerOptions.NO``): they only
     wake its executors and leave the stopping to Python's KeyboardInterrupt,
     which never comes when SIGINT was ignored at exec (the node then hung in
     rcl_wait), and they shut the context down from another thread while
-    executor threads still use it. Here a signal sets ``stop``; the main
-    thread, which waits on it, then stops the node in order. While
+    executor threads still use it.
+
+    Here a signal writes a byte to a pipe, on which ``wait`` blocks the main
+    thread; ``serve`` then stops the node in order. The handler takes no lock:
+    Python runs it between any two bytecodes of the main thread, possibly
+    inside ``threading`` code holding the very lock it would take (a second
+    SIGINT inside the first one's ``Event.set`` deadlocked that way). While
     ``starting`` is True (imports, kernel compilation: before rclpy is
     initialised, so nothing needs cleaning up) the first signal also raises
     KeyboardInterrupt, to abandon the start at once.
@@ -28,16 +34,28 @@ class StopSignals:
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self):
-        self.stop = threading.Event()
         self.starting = True
+        self.signalled = False
+        self._read, self._write = os.pipe()
+        os.set_blocking(self._write, False)
         for number in self.SIGNALS:
             signal.signal(number, self._handle)
 
     def _handle(self, number, frame):
-        first = not self.stop.is_set()
-        self.stop.set()
+        first = not self.signalled
+        self.signalled = True
+        self.set()
         if first and self.starting:
             raise KeyboardInterrupt
+
+    def set(self):  # noqa: A003 (the name threading.Event has: serve takes either)
+        """Ask the node to stop (from a handler or any thread)."""
+        with contextlib.suppress(BlockingIOError):     # the pipe is full: a stop is pending
+            os.write(self._write, b'\0')
+
+    def wait(self):
+        """Block until ``set`` was called (by a signal, or by the executor thread)."""
+        os.read(self._read, 1)
 
 
 def node():

@@ -241,7 +241,10 @@ class ClimbPlannerNode(Node):
 
 
 def serve(node, stop):
-    """Spin ``node`` until ``stop`` (a threading.Event) is set, then stop it in order.
+    """Spin ``node`` until ``stop`` is set, then stop it in order.
+
+    ``stop`` has ``wait()`` and ``set()``: an ``entry.StopSignals`` or a
+    ``threading.Event``.
 
     The executor spins in a thread of its own; the calling thread only waits on
     ``stop``, so a signal handler (which runs in the main thread) is never held
@@ -288,7 +291,7 @@ def main(args=None, signals=None):
     thing (one is installed here otherwise). The long part of a start, loading
     or compiling the kernels, comes first, before rclpy and the node exist: a
     signal then abandons it at once and leaves nothing to clean up. From then
-    on a signal only sets ``signals.stop``, and ``serve`` stops in order.
+    on a signal only wakes ``serve``, which stops the node in order.
     """
     signals = signals or StopSignals()
     try:
@@ -302,7 +305,7 @@ def main(args=None, signals=None):
     status, idle = 0, True
     try:
         node = ClimbPlannerNode()
-        status, idle = serve(node, signals.stop)
+        status, idle = serve(node, signals)
     finally:
         if node is not None:
             if not idle:

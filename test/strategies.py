@@ -9,7 +9,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 T = ParameterType
 #: Text without NUL: ROS strings are C strings, a NUL would end them in transit
 #: (the node would see a shorter name or value than the test meant to send).
-text = functools.partial(st.text, st.characters(exclude_characters='\x00'))
+text = functools.partial(st.text, st.characters(codec='utf-8', exclude_characters='\x00'))
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                    st.sampled_from([0.0, -0.0, -1.0, 1e308, -1e308, 5e-324]))
 integers = st.one_of(st.integers(-2 ** 63, 2 ** 63 - 1), st.integers(-5, 3000))

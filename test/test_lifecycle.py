@@ -43,6 +43,9 @@ MODES = {
     'sigterm': (3, 'kill -TERM $pid'),
     'plan then sigterm': (3, PLAN + '\nkill -TERM $pid'),
     'two sigints': (3, 'kill -INT $pid; kill -INT $pid'),
+    # A handler interrupted by the next signal must not deadlock (one did, in Event.set).
+    'a volley of signals': (3, 'for i in 1 2 3 4 5 6 7 8 9 10; do kill -INT $pid; '
+                               'kill -TERM $pid; done 2> /dev/null'),
     'sigint with a long plan in flight': (
         3, PLAN.replace('> /dev/null', '> /dev/null 2>&1 &').replace('{nodes}', '1000000')
         + '\nkill -INT $pid'),

@@ -78,24 +78,6 @@ def test_late_subscriber_gets_the_last_plan(paper_plan, planner):
     assert messages.matches(result.reason, tester.trajectories[-1])
 
 
-@pytest.mark.parametrize('parameters, field', [
-    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0)], 'initial_speed'),
-    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
-      raw_parameter('wind', DOUBLE, double_value=1.0)], "'wind'"),
-    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
-      raw_parameter('horizon', DOUBLE, double_value=30.0)], 'horizon given more than once'),
-    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0),
-      raw_parameter('initial_speed', STRING, string_value='fast'),
-      raw_parameter('horizon', DOUBLE, double_value=40.0)], 'initial_speed must be a double'),
-    ([raw_parameter('target_altitude', DOUBLE, double_value=float('nan')),
-      raw_parameter('initial_speed', DOUBLE, double_value=960.0),
-      raw_parameter('horizon', DOUBLE, double_value=40.0)], 'target_altitude must be finite'),
-    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0),
-      raw_parameter('initial_speed', DOUBLE, double_value=960.0),
-      raw_parameter('horizon', DOUBLE, double_value=-40.0)], 'horizon must be > 0'),
-    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
-      raw_parameter('nodes', INTEGER, integer_value=10 ** 9)], 'nodes must be in'),
-])
 def assert_refused_and_nothing_published(tester, parameters, start):
     """Send a request that must fail; check that nothing was published for it.
 
@@ -118,6 +100,24 @@ def assert_refused_and_nothing_published(tester, parameters, start):
     return answer
 
 
+@pytest.mark.parametrize('parameters, field', [
+    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0)], 'initial_speed'),
+    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
+      raw_parameter('wind', DOUBLE, double_value=1.0)], "'wind'"),
+    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
+      raw_parameter('horizon', DOUBLE, double_value=30.0)], 'horizon given more than once'),
+    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0),
+      raw_parameter('initial_speed', STRING, string_value='fast'),
+      raw_parameter('horizon', DOUBLE, double_value=40.0)], 'initial_speed must be a double'),
+    ([raw_parameter('target_altitude', DOUBLE, double_value=float('nan')),
+      raw_parameter('initial_speed', DOUBLE, double_value=960.0),
+      raw_parameter('horizon', DOUBLE, double_value=40.0)], 'target_altitude must be finite'),
+    ([raw_parameter('target_altitude', DOUBLE, double_value=35000.0),
+      raw_parameter('initial_speed', DOUBLE, double_value=960.0),
+      raw_parameter('horizon', DOUBLE, double_value=-40.0)], 'horizon must be > 0'),
+    ([*[raw_parameter(n, DOUBLE, double_value=v) for n, v in PAPER.items()],
+      raw_parameter('nodes', INTEGER, integer_value=10 ** 9)], 'nodes must be in'),
+])
 def test_bad_requests_are_refused_and_publish_nothing(paper_plan, planner, parameters, field):
     _, tester = planner
     answer = assert_refused_and_nothing_published(tester, parameters, 'invalid request: ')
