@@ -38,6 +38,27 @@ def plan_request(inputs):
     return request
 
 
+def wait_until_answering(executor, client, timeout):
+    """Wait until ``client``'s ~/plan server is up and its answers reach this client.
+
+    ``wait_for_service`` returns once this client has discovered the server;
+    the server may not yet have discovered this client's response reader, and
+    Fast DDS then drops the response (it waits only 100 ms for that match). So
+    an empty request, which the node refuses at once, is sent until an answer
+    comes back. Returns False when none came within ``timeout`` s.
+    """
+    deadline = time.monotonic() + timeout
+    if not client.wait_for_service(timeout_sec=timeout):
+        return False
+    while time.monotonic() < deadline:
+        probe = client.call_async(SetParametersAtomically.Request())
+        executor.spin_until_future_complete(
+            probe, timeout_sec=min(1.0, max(0.0, deadline - time.monotonic())))
+        if probe.done():
+            return True
+    return False
+
+
 def call_planner(inputs, node='/climb_planner', timeout=30.0):
     """Plan through a node's ~/plan service and wait for the matching ~/trajectory.
 
@@ -70,7 +91,7 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
         client = client_node.create_client(SetParametersAtomically, f'{node}/plan',
                                            qos_profile=REQUESTS)
         deadline = time.monotonic() + timeout
-        if not client.wait_for_service(timeout_sec=timeout):
+        if not wait_until_answering(executor, client, timeout):
             raise CallError(f'service {node}/plan not available after {timeout:g} s')
         future = client.call_async(plan_request(inputs))
         executor.spin_until_future_complete(future,

@@ -9,7 +9,7 @@ import sys
 import tempfile
 import time
 
-from climb_planner.client import plan_request
+from climb_planner.client import plan_request, wait_until_answering
 from climb_planner.node import LATCHED, REQUESTS
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -122,8 +122,17 @@ class PlannerClient:
         self.node.destroy_node()
 
     def wait_for_planner(self, timeout=30.0):
-        assert self.client.wait_for_service(timeout_sec=timeout), 'planner service not up'
+        """Wait until the planner's services are up *and* their answers reach this client.
+
+        See ``client.wait_until_answering``; the parameter services are asked
+        for a value until one answer arrives, for the same reason.
+        """
+        assert wait_until_answering(self.executor, self.client, timeout), 'no planner'
         assert self.parameters.wait_for_services(timeout_sec=timeout)
+        for _ in range(int(timeout)):
+            if self.spin_until(self.parameters.get_parameters(['nodes']).done, timeout=1.0):
+                return
+        raise AssertionError('the parameter services never answered')
 
     def call_async(self, request):
         return self.client.call_async(request)
