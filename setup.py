@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'LICENSE']),
         ('share/' + package_name + '/config', ['config/climb_planner.yaml']),
+        ('share/' + package_name + '/launch', ['launch/climb_planner.launch.py']),
     ],
     # Dependencies come from package.xml (rosdep / colcon) or from
     # requirements.txt (pip): setup.py pulls nothing from PyPI.

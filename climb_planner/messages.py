@@ -6,10 +6,11 @@
     layout.dim[1] = {label: 'sample', size: N + 1, stride: N + 1}
     data = [t_0..t_N, h_0..h_N, gamma_0..gamma_N, V_0..V_N, x_0..x_N]
 
-in s, ft, rad, ft/s, ft. ``~/path`` (nav_msgs/Path): pose i is sample
-``round(i N / (P - 1))`` with P = min(N + 1, path_max_poses) poses, position
-(x, 0, h) [ft], orientation the pitch gamma (a rotation of -gamma about +y, so
-a climb points the x axis up), stamp = plan stamp + t.
+in s, ft, rad, ft/s, ft (the paper's units). ``~/path`` (nav_msgs/Path) is SI,
+as REP 103 wants every geometry message: pose i is sample ``round(i N / (P - 1))``
+with P = min(N + 1, path_max_poses) poses, position (x, 0, h) x 0.3048 [m],
+orientation the pitch gamma (a rotation of -gamma about +y, so a climb points
+the x axis up), stamp = plan stamp + t.
 """
 
 import array
@@ -17,6 +18,7 @@ import math
 import re
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
@@ -25,6 +27,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .model import STATE_NAMES
 from .solver import check_input, ClimbSolution, ClimbStatus, REQUIRED_INPUTS
+
+#: ~/path positions are metres (REP 103); the solver's are feet.
+METRES_PER_FOOT = 0.3048
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
@@ -53,19 +58,66 @@ class RequestError(ValueError):
     """A ~/plan request that cannot be planned; the message says which field and why."""
 
 
+#: ParameterValue type code -> the field that holds a value of that type.
+_VALUE_FIELDS = {ParameterType.PARAMETER_BOOL: 'bool_value',
+                 ParameterType.PARAMETER_INTEGER: 'integer_value',
+                 ParameterType.PARAMETER_DOUBLE: 'double_value',
+                 ParameterType.PARAMETER_STRING: 'string_value',
+                 ParameterType.PARAMETER_BYTE_ARRAY: 'byte_array_value',
+                 ParameterType.PARAMETER_BOOL_ARRAY: 'bool_array_value',
+                 ParameterType.PARAMETER_INTEGER_ARRAY: 'integer_array_value',
+                 ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
+                 ParameterType.PARAMETER_STRING_ARRAY: 'string_array_value'}
+#: How a request writes a value of each field kind: (type code, field).
+_HOW_TO_SEND = {'double': '{type: 3, double_value: ...} (or type: 2, integer_value)',
+                'integer': '{type: 2, integer_value: ...}',
+                'string': '{type: 4, string_value: ...}'}
+
+
+def _type_label(code):
+    """Return e.g. '3 (double)' for a ParameterValue type code."""
+    return f'{code} ({_TYPE_NAMES.get(code, "unknown")})'
+
+
+def _misplaced_value(value):
+    """Return (field, content) of a field set other than the one ``value.type`` reads, or None."""
+    own = _VALUE_FIELDS.get(value.type)
+    for field in _VALUE_FIELDS.values():
+        held = getattr(value, field)
+        is_set = (held != type(held)() if isinstance(held, (bool, int, float, str))
+                  else len(held) > 0)
+        if field != own and is_set:
+            return field, held
+    return None
+
+
 def _value_of(parameter, kind):
-    """Return the Python value of a request parameter of kind 'double', 'integer' or 'string'."""
+    """Return the Python value of a request parameter of kind 'double', 'integer' or 'string'.
+
+    A value left in another field than the one its ``type`` reads (``{type: 3,
+    integer_value: 40}`` reads double_value, 0.0) is refused with a hint, and so
+    is a missing ``type``: the caller meant something else than what would be read.
+    """
     value = parameter.value
-    if value.type == ParameterType.PARAMETER_STRING and kind == 'string':
-        return value.string_value
-    if value.type == ParameterType.PARAMETER_INTEGER and kind != 'string':
-        return value.integer_value          # accepted where a double is expected
-    if value.type == ParameterType.PARAMETER_DOUBLE and kind == 'double':
-        return value.double_value
-    expected = {'double': 'a double or an integer', 'integer': 'an integer',
-                'string': 'a string'}[kind]
-    got = _TYPE_NAMES.get(value.type, f'unknown type {value.type}')
-    raise RequestError(f'{parameter.name} must be {expected}, got {got}')
+    misplaced = _misplaced_value(value)
+    if value.type == ParameterType.PARAMETER_NOT_SET:
+        hint = f', but {misplaced[0]} holds {misplaced[1]!r}' if misplaced else ''
+        raise RequestError(f'{parameter.name}: no type given (type 0, not set){hint}; '
+                           f'send {_HOW_TO_SEND[kind]}')
+    accepted = {'string': (ParameterType.PARAMETER_STRING,),
+                'integer': (ParameterType.PARAMETER_INTEGER,),
+                'double': (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER)}
+    if value.type not in accepted[kind]:
+        expected = {'double': 'a double or an integer', 'integer': 'an integer',
+                    'string': 'a string'}[kind]
+        got = _TYPE_NAMES.get(value.type, f'unknown type {value.type}')
+        raise RequestError(f'{parameter.name} must be {expected}, got {got}; '
+                           f'send {_HOW_TO_SEND[kind]}')
+    if misplaced:
+        raise RequestError(
+            f'{parameter.name}: type {_type_label(value.type)} reads '
+            f'{_VALUE_FIELDS[value.type]}, but {misplaced[0]} holds {misplaced[1]!r}')
+    return getattr(value, _VALUE_FIELDS[value.type])   # an integer where a double is expected
 
 
 def parse_plan_request(parameters):
@@ -157,8 +209,8 @@ def path_message(solution, stamp, frame_id, max_poses):
         pose = PoseStamped()
         pose.header.stamp = add_seconds(stamp, float(solution.t[index]))
         pose.header.frame_id = frame_id
-        pose.pose.position.x = float(solution.x[index])
-        pose.pose.position.z = float(solution.h[index])
+        pose.pose.position.x = float(solution.x[index]) * METRES_PER_FOOT
+        pose.pose.position.z = float(solution.h[index]) * METRES_PER_FOOT
         half_pitch = 0.5 * float(solution.gamma[index])
         pose.pose.orientation.y = -math.sin(half_pitch)
         pose.pose.orientation.w = math.cos(half_pitch)
@@ -220,3 +272,66 @@ def matches(reason, trajectory):
         return False
     return (len(arrays['t']) == int(fields['nodes']) + 1
             and all(float(fields[name]) == arrays[name][-1] for name in ('gamma', 'V', 'x')))
+
+
+class PlannerHealth:
+    """The planner's DiagnosticStatus: the outcome of its last plan and its counts.
+
+    Level OK (no plan yet, or the last plan converged), WARN (the last plan did
+    not converge: unreachable, stalled, ...) or ERROR (the last request met an
+    internal error). An invalid request is the caller's error: it is counted as
+    refused but leaves the level as it was.
+    """
+
+    def __init__(self):
+        self.served = 0
+        self.refused = 0
+        self.level = DiagnosticStatus.OK
+        self.message = 'no plan yet'
+        self.last = {}          # key -> text, of the last request that reached the solver
+        self.plan = {}          # plan number and stamp of the last published plan
+
+    def record(self, settings, solution, plan, error=None):
+        """Note one answered request.
+
+        Parameters
+        ----------
+        settings : dict or None
+            ``solve_climb`` keywords of the request (None: it was invalid).
+        solution : ClimbSolution or None
+        plan : (int, builtin_interfaces/Time) or None
+            Number and stamp of the plan published for it.
+        error : str, optional
+            The reason of an internal error.
+        """
+        if plan is None:
+            self.refused += 1
+        else:
+            self.served += 1
+            self.plan = {'plan': str(plan[0]), 'stamp': stamp_text(plan[1])}
+        if error is not None:
+            self.level, self.message = DiagnosticStatus.ERROR, error
+        elif solution is not None:
+            self.level, self.message = ((DiagnosticStatus.OK, f'plan {plan[0]} converged')
+                                        if solution.converged
+                                        else (DiagnosticStatus.WARN, failure_reason(solution)))
+        if settings is not None:
+            self.last = {_with_unit(name): str(value) for name, value in settings.items()}
+        if solution is not None:
+            self.last.update({'status': solution.status.value,
+                              'iterations': str(solution.iterations),
+                              'solve_time [s]': f'{solution.solve_time_s:.6f}',
+                              'gamma(0) [rad]': repr(float(solution.gamma[0]))})
+
+    def status(self, name, hardware_id):
+        """Return the DiagnosticStatus ``name`` (e.g. '<node name>: planner')."""
+        values = {'plans served': str(self.served), 'plans refused': str(self.refused),
+                  **self.plan, **self.last}
+        return DiagnosticStatus(level=self.level, name=name, message=self.message,
+                                hardware_id=hardware_id,
+                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+
+def _with_unit(name):
+    """Return a request field's name with its unit, e.g. 'horizon [s]'."""
+    return f'{name} [{FIELD_UNITS[name]}]' if name in FIELD_UNITS else name

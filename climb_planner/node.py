@@ -20,15 +20,18 @@ import sys
 import threading
 import traceback
 
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
@@ -53,10 +56,11 @@ REQUESTS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPol
 SOLVER_PARAMETERS = {
     'nodes': (10000, 'Euler steps N of a plan (the trajectory has N + 1 samples)',
               {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES, step=1)]}),
-    'tolerance': (1e-10, 'Newton converges when the update, in max-norm relative to '
-                  '1 + max|state|, is at most this; > 0', {}),
-    'residual_tolerance': (1e-10, 'and when the discrete residual u(n+1) - u(n) - d f(u(n)), '
-                           'same norm, is at most this; > 0', {}),
+    'tolerance': (1e-10, 'largest Newton update, in max-norm relative to 1 + max|state|, '
+                  'at which a plan has converged (together with residual_tolerance); > 0', {}),
+    'residual_tolerance': (1e-10, 'largest discrete residual u(n+1) - Phi(u(n)), in max-norm '
+                           'relative to 1 + max|state|, at which a plan has converged '
+                           '(together with tolerance); > 0', {}),
     'max_iterations': (50, 'Newton steps allowed per plan',
                        {'integer_range': [IntegerRange(from_value=1, to_value=MAX_ITERATIONS_CAP,
                                                        step=1)]}),
@@ -71,7 +75,8 @@ AIRCRAFT_PARAMETERS = {AIRCRAFT_PREFIX + name: (float(value), AIRCRAFT_DESCRIPTI
                        for name, value in PAPER_AIRCRAFT.as_dict().items()}
 #: Parameters of the node's outputs.
 OUTPUT_PARAMETERS = {
-    'frame_id': ('map', 'header.frame_id of ~/path and its poses; not empty', {}),
+    'frame_id': ('map', 'header.frame_id of ~/path and its poses (positions in metres); '
+                 'not empty', {}),
     'path_max_poses': (500, 'most poses in ~/path; more samples are decimated evenly, both '
                        'ends kept (~/trajectory always has every sample)',
                        {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES + 1,
@@ -85,6 +90,8 @@ DECLARED_PARAMETERS = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARA
 
 #: Seconds a stopping node lets a plan in flight finish before it leaves anyway.
 STOP_TIMEOUT = 1.5
+#: Seconds between two /diagnostics messages (one more follows every request).
+DIAGNOSTICS_PERIOD = 1.0
 
 
 class _Closing(Exception):
@@ -100,8 +107,15 @@ class ClimbPlannerNode(Node):
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
         self.add_on_set_parameters_callback(self._check_parameters)
-        self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED)
-        self._path = self.create_publisher(Path, '~/path', LATCHED)
+        # qos_overrides.<topic>.publisher.{depth,history,reliability} at start-up.
+        overrides = QoSOverridingOptions.with_default_policies()
+        self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED,
+                                                 qos_overriding_options=overrides)
+        self._path = self.create_publisher(Path, '~/path', LATCHED,
+                                           qos_overriding_options=overrides)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._health = messages.PlannerHealth()
+        self._health_lock = threading.Lock()
         self._plans = 0
         self._last_plan = None         # (solution, aircraft) of the last converged plan
         self._pending_path = None      # (solution, stamp, frame_id, max_poses) to publish
@@ -116,6 +130,10 @@ class ClimbPlannerNode(Node):
         self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
         self.create_service(SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
                             callback_group=MutuallyExclusiveCallbackGroup())
+        # A steady clock: diagnostics go on at 1 Hz under use_sim_time with no /clock too.
+        self.create_timer(DIAGNOSTICS_PERIOD, self._tick,
+                          callback_group=MutuallyExclusiveCallbackGroup(),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
 
     def _aircraft(self, changes=None):
@@ -126,12 +144,16 @@ class ClimbPlannerNode(Node):
         return AircraftParameters(**values)
 
     def _check_parameters(self, parameters):
-        """Refuse a parameter value that breaks its rule (rclpy checks types and ranges)."""
+        """Refuse a value of this node's own parameters that breaks its rule.
+
+        rclpy checks declared types and ranges, refuses undeclared names, and
+        rules on its own parameters (use_sim_time, qos_overrides.*, ...).
+        """
         aircraft_changes = {}
         try:
             for parameter in parameters:
                 if parameter.name not in DECLARED_PARAMETERS:
-                    raise ValueError(f'unknown parameter {parameter.name!r}')
+                    continue
                 if parameter.type_ == Parameter.Type.NOT_SET:
                     raise ValueError(f'{parameter.name} cannot be unset')
                 if parameter.name in SOLVER_PARAMETERS:
@@ -183,7 +205,8 @@ class ClimbPlannerNode(Node):
             return self._answer(response, False, 'node is shutting down')
 
     def _plan_now(self, request, response):
-        """Plan; publish only a converged plan."""
+        """Plan; publish only a converged plan; report the outcome on /diagnostics."""
+        settings = solution = None
         try:
             settings = {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS}
             settings.update(messages.parse_plan_request(request.parameters))
@@ -195,24 +218,47 @@ class ClimbPlannerNode(Node):
                     guess = last
             solution = solve_climb(**settings, aircraft=aircraft, initial_guess=guess)
             if not solution.converged:
+                self._record(settings, solution, None)
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
             trajectory = messages.trajectory_message(solution)
             path_request = (solution, stamp, self.get_parameter('frame_id').value,
                             self.get_parameter('path_max_poses').value)
         except messages.RequestError as error:
+            self._record(None, None, None)
             return self._answer(response, False, f'invalid request: {error}')
         except Exception as error:  # the node answers, whatever happened
             self.get_logger().error(traceback.format_exc())
-            return self._answer(response, False,
-                                f'internal error: {type(error).__name__}: {error}')
+            reason = f'internal error: {type(error).__name__}: {error}'
+            self._record(settings, solution, None, error=reason)
+            return self._answer(response, False, reason)
         self._plans += 1
         self._last_plan = (solution, aircraft)
         self._trajectory.publish(trajectory)
         with self._path_lock:
             self._pending_path = path_request
         self._path_trigger.trigger()
+        self._record(settings, solution, (self._plans, stamp))
         return self._answer(response, True, messages.plan_reason(self._plans, stamp, solution))
+
+    def _record(self, settings, solution, plan, error=None):
+        """Note a request's outcome in the health record and publish /diagnostics now."""
+        with self._health_lock:
+            self._health.record(settings, solution, plan, error)
+        self._publish_health()
+
+    def _tick(self):
+        """Publish /diagnostics (timer callback)."""
+        with contextlib.suppress(_Closing), self._work():
+            self._publish_health()
+
+    def _publish_health(self):
+        """Publish the planner's DiagnosticStatus (1 Hz timer, and after every request)."""
+        with self._health_lock:
+            array = DiagnosticArray(status=[self._health.status(
+                f'{self.get_name()}: planner', self.get_fully_qualified_name())])
+            array.header.stamp = self.get_clock().now().to_msg()
+            self._diagnostics.publish(array)
 
     def _publish_path(self):
         """Build and publish the ~/path of the newest plan (guard-condition callback)."""

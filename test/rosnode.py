@@ -11,6 +11,7 @@ import time
 
 from climb_planner.client import plan_request, wait_until_answering
 from climb_planner.node import LATCHED, REQUESTS
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
@@ -103,10 +104,27 @@ class PlannerClient:
         """(Re)subscribe to the latched topics, forgetting what was received."""
         for subscription in list(self.node.subscriptions):
             self.node.destroy_subscription(subscription)
-        self.trajectories, self.paths = [], []
+        self.trajectories, self.paths, self.diagnostics = [], [], []
         self.node.create_subscription(Float64MultiArray, f'{self.planner}/trajectory',
                                       self.trajectories.append, LATCHED)
         self.node.create_subscription(Path, f'{self.planner}/path', self.paths.append, LATCHED)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+                                      10)
+
+    def health(self, predicate=lambda values: True, timeout=20.0):
+        """Wait for this planner's DiagnosticStatus whose key/values satisfy ``predicate``."""
+        name = f'{self.planner.rsplit("/", 1)[-1]}: planner'
+
+        def found():
+            for array in reversed(self.diagnostics):
+                for status in array.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if (status.name == name and status.hardware_id == self.planner
+                            and predicate(values)):
+                        return status, values
+            return None
+        assert self.spin_until(found, timeout), f'no {name} diagnostics'
+        return found()
 
     def spin_until(self, predicate, timeout=20.0):
         deadline = time.monotonic() + timeout
@@ -174,4 +192,4 @@ def raw_parameter(name, kind, **values):
 
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
 DOUBLE, INTEGER = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER
-STRING = ParameterType.PARAMETER_STRING
+STRING, BOOL = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_BOOL

@@ -10,6 +10,7 @@ import threading
 
 from climb_planner import messages, node as node_module
 from climb_planner.client import plan_request
+from diagnostic_msgs.msg import DiagnosticStatus
 import pytest
 from rosnode import PAPER, PlannerClient
 
@@ -88,3 +89,25 @@ def test_stopping_refuses_plans_that_have_not_started(held_planner):
     assert client.wait(first).result.successful
     closing.join()
     assert client.wait(second).result.reason == 'node is shutting down'
+
+
+def test_an_internal_error_is_answered_reported_and_survived(held_planner, monkeypatch):
+    client, _, _, release = held_planner
+    release.set()
+    solve = node_module.solve_climb
+    failures = [RuntimeError('boom')]
+
+    def fails_once(**kwargs):
+        if failures:
+            raise failures.pop()
+        return solve(**kwargs)
+
+    monkeypatch.setattr(node_module, 'solve_climb', fails_once)
+    client.subscribe()
+    result = client.plan({**PAPER, 'nodes': 500})
+    assert not result.successful and result.reason == 'internal error: RuntimeError: boom'
+    # The record of the request that met it: its settings, no solution.
+    status, values = client.health(lambda v: v.get('nodes') == '500' and 'status' not in v)
+    assert status.level == DiagnosticStatus.ERROR and status.message == result.reason
+    assert client.plan({**PAPER, 'nodes': 500}).successful
+    assert client.health(lambda v: v['plans served'] == '1')[0].level == DiagnosticStatus.OK

@@ -7,5 +7,6 @@ import pytest
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=['climb_planner', 'test', 'benchmarks', 'setup.py'])
+    rc, errors = main_with_errors(argv=['climb_planner', 'test', 'benchmarks', 'launch',
+                                        'setup.py'])
     assert rc == 0, 'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)

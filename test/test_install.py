@@ -62,6 +62,8 @@ def test_installed_files(install):
     assert (install / 'share/climb_planner/config/climb_planner.yaml').read_text() == (
         ROOT / 'config/climb_planner.yaml').read_text()
     assert (install / 'share/climb_planner/LICENSE').read_text() == (ROOT / 'LICENSE').read_text()
+    assert (install / 'share/climb_planner/launch/climb_planner.launch.py').read_text() == (
+        ROOT / 'launch/climb_planner.launch.py').read_text()
     for executable in ('climb_planner_node', 'climb_planner'):
         assert os.access(install / 'lib/climb_planner' / executable, os.X_OK), executable
 
@@ -126,7 +128,8 @@ def test_quick_start_commands_in_order_in_one_clone(tmp_path):
     elsewhere = tmp_path / 'elsewhere'
     elsewhere.mkdir()
     env = {**os.environ, 'XDG_CACHE_HOME': str(tmp_path / 'cache')}
-    env.pop('NUMBA_CACHE_DIR', None)
+    for name in ('NUMBA_CACHE_DIR', 'PYTHONPATH'):      # a newcomer's shell has neither
+        env.pop(name, None)
 
     def run(*args, cwd=clone):
         done = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=600,
@@ -143,3 +146,45 @@ def test_quick_start_commands_in_order_in_one_clone(tmp_path):
     where = run(python, '-c', 'import climb_planner; print(climb_planner.__file__)',
                 cwd=elsewhere)
     assert where == str(clone / 'climb_planner' / '__init__.py')
+
+
+class _Recorded:
+    """Stands in for a launch / launch_ros class: records what it was built with."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def test_launch_file_starts_the_node_with_the_installed_parameters(install, monkeypatch):
+    """Run generate_launch_description() against stand-ins for launch and launch_ros.
+
+    (Neither is on the package index; a real ``ros2 launch`` runs it from outside.)
+    """
+    import types
+    share = install / 'share'
+    modules = {
+        'ament_index_python': types.ModuleType('ament_index_python'),
+        'ament_index_python.packages': types.SimpleNamespace(
+            get_package_share_directory=lambda package: str(share / package)),
+        'launch': types.SimpleNamespace(LaunchDescription=_Recorded),
+        'launch.actions': types.SimpleNamespace(DeclareLaunchArgument=_Recorded),
+        'launch.substitutions': types.SimpleNamespace(LaunchConfiguration=_Recorded),
+        'launch_ros': types.ModuleType('launch_ros'),
+        'launch_ros.actions': types.SimpleNamespace(Node=_Recorded),
+    }
+    for name, module in modules.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    path = share / 'climb_planner/launch/climb_planner.launch.py'
+    namespace = {}
+    exec(compile(path.read_text(), str(path), 'exec'), namespace)
+    description = namespace['generate_launch_description']()
+    arguments = {a.args[0]: a.kwargs['default_value'] for a in description.args[0][:-1]}
+    node = description.args[0][-1]
+    assert arguments == {'namespace': '', 'params_file': str(
+        share / 'climb_planner/config/climb_planner.yaml')}
+    assert os.path.isfile(arguments['params_file'])
+    assert (node.kwargs['package'], node.kwargs['executable']) == ('climb_planner',
+                                                                   'climb_planner_node')
+    assert node.kwargs['namespace'].args == ('namespace',)
+    assert [p.args for p in node.kwargs['parameters']] == [('params_file',)]
+    assert os.access(install / 'lib/climb_planner' / node.kwargs['executable'], os.X_OK)

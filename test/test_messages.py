@@ -44,8 +44,8 @@ def test_request_with_integers_for_doubles():
     ([parameter('nodes', 100.0)], 'nodes must be an integer, got double'),
     ([parameter('tolerance', '1e-9')], 'tolerance must be a double or an integer, got string'),
     ([parameter('initial_x', True)], 'initial_x must be a double or an integer, got bool'),
-    ([parameter('initial_x', None, 'not_set')], 'initial_x must be a double or an integer, '
-                                                'got not_set'),
+    ([parameter('initial_x', None, 'not_set')], r'initial_x: no type given \(type 0, not set\); '
+                                                r'send \{type: 3, double_value'),
     ([parameter('initial_x', [1.0], 'double_array')], 'got double_array'),
     ([parameter('nodes', 1)], r'nodes must be in \[2, 1000000\]'),
     ([parameter('max_iterations', 0)], r'max_iterations must be in \[1, 1000\]'),
@@ -110,9 +110,9 @@ def test_path_matches_the_solution(solution):
     assert len(path.poses) == 100
     for pose, index in zip(path.poses, indices):
         assert pose.header.frame_id == 'map'
-        assert pose.pose.position.x == solution.x[index]
+        assert pose.pose.position.x == solution.x[index] * 0.3048      # metres (REP 103)
         assert pose.pose.position.y == 0.0
-        assert pose.pose.position.z == solution.h[index]
+        assert pose.pose.position.z == solution.h[index] * 0.3048
         q = pose.pose.orientation
         assert (q.x, q.z) == (0.0, 0.0)
         assert math.isclose(q.y ** 2 + q.w ** 2, 1.0, rel_tol=1e-15)
@@ -142,3 +142,56 @@ def test_reason_round_trip_and_matching(solution):
     assert rebuilt.converged and rebuilt.iterations == solution.iterations
     other = messages.trajectory_message(solve_climb(30000.0, 960.0, 40.0, nodes=2500))
     assert not messages.matches(reason, other)
+
+
+def value(**fields):
+    """Build a request Parameter named 'horizon' with these ParameterValue fields."""
+    return Parameter(name='horizon', value=ParameterValue(**fields))
+
+
+@pytest.mark.parametrize('horizon, reason', [
+    (value(type=3, integer_value=40),
+     r'^horizon: type 3 \(double\) reads double_value, but integer_value holds 40$'),
+    (value(type=2, integer_value=40, double_value=40.0),
+     r'^horizon: type 2 \(integer\) reads integer_value, but double_value holds 40.0$'),
+    (value(integer_value=40), r'^horizon: no type given \(type 0, not set\), but integer_value '
+                              r'holds 40; send \{type: 3, double_value: ...\}'),
+    (value(), r'^horizon: no type given \(type 0, not set\); send \{type: 3'),
+    (value(type=4, string_value='40'), r'^horizon must be a double or an integer, got string; '
+                                       r'send \{type: 3, double_value: ...\} \(or type: 2'),
+])
+def test_misfiled_values_get_a_hint_naming_the_field(horizon, reason):
+    with pytest.raises(messages.RequestError, match=reason):
+        messages.parse_plan_request(PAPER_REQUEST[:2] + [horizon])
+
+
+def test_the_last_pose_is_the_final_state_in_metres(solution):
+    path = messages.path_message(solution, Time(sec=1), 'map', 100)
+    last = path.poses[-1].pose.position
+    assert (last.x, last.y, last.z) == (solution.x[-1] * 0.3048, 0.0, 35000.0 * 0.3048)
+    assert last.z == pytest.approx(10668.0, abs=1e-9)                 # 35000 ft
+
+
+def test_health_levels_and_values(solution):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    health = messages.PlannerHealth()
+    status = health.status('climb_planner: planner', '/climb_planner')
+    assert (status.level, status.message) == (DiagnosticStatus.OK, 'no plan yet')
+    settings = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0,
+                'nodes': 2500, 'scheme': 'euler'}
+    health.record(settings, solution, (1, Time(sec=5, nanosec=7)))
+    values = {kv.key: kv.value for kv in health.status('n: planner', 'n').values}
+    assert values['plan'] == '1' and values['stamp'] == '5.000000007'
+    assert values['target_altitude [ft]'] == '35000.0' and values['horizon [s]'] == '40.0'
+    assert float(values['gamma(0) [rad]']) == solution.gamma[0]
+    assert values['plans served'] == '1' and values['status'] == 'converged'
+    health.record(None, None, None)                                    # invalid: level kept
+    assert health.status('n', 'n').level == DiagnosticStatus.OK
+    failed = solve_climb(60000.0, 960.0, 40.0, nodes=500)
+    health.record({**settings, 'target_altitude': 60000.0}, failed, None)
+    status = health.status('n', 'n')
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.level == DiagnosticStatus.WARN and 'unreachable' in status.message
+    assert values['plans refused'] == '2' and values['plan'] == '1'    # the last good plan
+    health.record(settings, None, None, error='internal error: boom')
+    assert health.status('n', 'n').level == DiagnosticStatus.ERROR

@@ -2,10 +2,11 @@
 
 from climb_planner import messages, solve_climb
 from climb_planner.client import plan_request
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 import references
-from rosnode import DOUBLE, INTEGER, PAPER, raw_parameter, running_planner, STRING
+from rosnode import BOOL, DOUBLE, INTEGER, PAPER, raw_parameter, running_planner, STRING
 
 
 @pytest.fixture(scope='module')
@@ -61,8 +62,12 @@ def test_path_matches_the_arrays(paper_plan):
     indices = messages.path_indices(10001, 500)
     assert path.header.frame_id == 'map'
     assert len(path.poses) == len(indices) == 500
-    np.testing.assert_array_equal([p.pose.position.x for p in path.poses], arrays['x'][indices])
-    np.testing.assert_array_equal([p.pose.position.z for p in path.poses], arrays['h'][indices])
+    # Metres (REP 103); ~/trajectory stays in the paper's feet.
+    np.testing.assert_array_equal([p.pose.position.x for p in path.poses],
+                                  arrays['x'][indices] * 0.3048)
+    np.testing.assert_array_equal([p.pose.position.z for p in path.poses],
+                                  arrays['h'][indices] * 0.3048)
+    assert path.poses[-1].pose.position.z == pytest.approx(35000 * 0.3048, abs=1e-9)
     pitch = [-2 * np.arctan2(p.pose.orientation.y, p.pose.orientation.w) for p in path.poses]
     np.testing.assert_allclose(pitch, arrays['gamma'][indices], atol=1e-15)
     start = path.header.stamp.sec + path.header.stamp.nanosec * 1e-9
@@ -172,9 +177,12 @@ def test_invalid_parameter_values_are_refused(planner, parameter):
 def test_remapping_namespace_and_params_file(ros, tmp_path):
     params = tmp_path / 'params.yaml'
     params.write_text('/**:\n  ros__parameters:\n    nodes: 321\n    frame_id: odom\n')
+    depth = 'qos_overrides./fleet/planner_a/path.publisher.depth'
     with running_planner('-r', '__ns:=/fleet', '-r', '__node:=planner_a', '--params-file',
-                         str(params), planner='/fleet/planner_a') as (process, tester):
+                         str(params), '-p', f'{depth}:=3',
+                         planner='/fleet/planner_a') as (process, tester):
         assert tester.get_parameter('nodes').integer_value == 321
+        assert tester.get_parameter(depth).integer_value == 3     # a QoS override was taken
         result = tester.plan(PAPER)
         assert result.successful, result.reason
         assert tester.spin_until(lambda: tester.paths and tester.trajectories)
@@ -237,3 +245,43 @@ def test_repeated_request_is_warm_started(planner):
     assert int(warm['iterations']) < int(cold['iterations'])
     assert int(warm['coarse_iterations']) == 0 < int(cold['coarse_iterations'])
     assert float(warm['gamma']) == pytest.approx(float(cold['gamma']), rel=1e-12)
+
+
+def test_diagnostics_report_every_plan(paper_plan, planner):
+    result, trajectory, _ = paper_plan
+    _, tester = planner
+    fields = messages.parse_reason(result.reason)
+    status, values = tester.health(lambda v: v.get('plan') == fields['plan'])
+    assert status.level == DiagnosticStatus.OK
+    assert values['stamp'] == fields['stamp'] and values['status'] == 'converged'
+    assert values['iterations'] == fields['iterations']
+    assert float(values['gamma(0) [rad]']) == messages.trajectory_arrays(trajectory)['gamma'][0]
+    assert (values['target_altitude [ft]'], values['horizon [s]']) == ('35000.0', '40.0')
+    assert values['nodes'] == '10000' and values['scheme'] == 'euler'
+    served = int(values['plans served'])
+    # A plan that fails: WARN, counted as refused; the last good plan is still named.
+    refused = int(values['plans refused'])
+    tester.plan({**PAPER, 'target_altitude': 60000.0, 'nodes': 500})
+    status, values = tester.health(lambda v: int(v['plans refused']) > refused)
+    assert status.level == DiagnosticStatus.WARN and 'unreachable' in status.message
+    assert values['target_altitude [ft]'] == '60000.0' and int(values['plans served']) >= served
+    assert tester.plan(PAPER).successful                  # and back to OK
+    assert tester.health(lambda v: int(v['plans served']) > served)[0].level == DiagnosticStatus.OK
+
+
+def test_use_sim_time_can_be_set_at_runtime_and_takes_effect(planner):
+    """The node's parameter check lets rclpy's own parameters through; stamps follow it."""
+    _, tester = planner
+    on = raw_parameter('use_sim_time', BOOL, bool_value=True)
+    assert tester.set_parameter(on).successful
+    try:
+        result = tester.plan({**PAPER, 'nodes': 300})
+        # No /clock is published: simulated time is still 0.
+        assert messages.parse_reason(result.reason)['stamp'] == '0.000000000'
+    finally:
+        assert tester.set_parameter(raw_parameter('use_sim_time', BOOL,
+                                                  bool_value=False)).successful
+    stamp = messages.parse_reason(tester.plan({**PAPER, 'nodes': 300}).reason)['stamp']
+    assert float(stamp) > 1e9                               # wall time again
+    unknown = tester.set_parameter(raw_parameter('no_such_thing', BOOL, bool_value=True))
+    assert not unknown.successful        # rclpy refuses undeclared names itself
