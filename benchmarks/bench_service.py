@@ -1,16 +1,19 @@
-"""Benchmark the ~/plan round trip over Fast DDS on loopback, and where its time goes.
+"""Benchmark what the node adds to a solve: ~/plan round trip minus the node's solve time.
 
-Starts ``climb_planner_node`` as a process, calls the paper case ``--calls``
-times from a client node in this process (request sent -> response received)
-and prints p50/p99 of the round trip beside the solve time the node reports:
-once with calls 0.1 s apart (the node has published the previous plan's
-~/path before the next request) and once back to back (the previous path is
-still being built, in Python, while the next plan runs). The overhead (round
-trip - solve) is then split by timing, in this process, what the node does
-besides solving: building the messages and serialising them; the rest is DDS
-transport and the two executors.
+Starts ``climb_planner_node`` as a process (twice: default ``path_max_poses``
+and a full-resolution path) and calls it from a client node in this process
+that receives ~/trajectory and ~/path as raw CDR bytes, as ``climb_planner
+call`` does (and not /diagnostics). All in one run it prints:
 
-Run: python benchmarks/bench_service.py [--calls 50] [--nodes 10000]
+- the floor: the same node's idle ``get_parameters`` round trip (DDS + two
+  rclpy executors, no work);
+- the plan overhead (round trip - solve_time_s the node reports), p50 and p99,
+  paper case back to back, with the default path and with the full path, and
+  its ratio to the floor;
+- a 10^6-node plan: round trip against its solve time;
+- what building the two messages costs in this process (CDR bytes by numpy).
+
+Run: python benchmarks/bench_service.py [--calls 100]
 """
 
 import argparse
@@ -25,10 +28,10 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
+from builtin_interfaces.msg import Time  # noqa: E402
 from climb_planner import messages, solve_climb  # noqa: E402
 from climb_planner.client import plan_request  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
 
 
@@ -48,64 +51,90 @@ def median_ms(function, repeat=20):
     return statistics.median(times) * 1e3
 
 
-def measure(client, request, calls, gap):
-    """Call ~/plan ``calls`` times, ``gap`` s apart; return (round trips, solve times) [s]."""
+def floor(client, calls):
+    """Round trips [s] of get_parameters(['nodes']), one after the other, node idle."""
+    times = []
+    for _ in range(calls):
+        started = time.perf_counter()
+        client.wait(client.parameters.get_parameters(['nodes']))
+        times.append(time.perf_counter() - started)
+    return times
+
+
+def plans(client, request, calls):
+    """Call ~/plan ``calls`` times back to back; return (round trips, solve times) [s]."""
     round_trips, solves = [], []
     for _ in range(calls):
         started = time.perf_counter()
-        result = client.wait(client.call_async(request)).result
+        result = client.wait(client.call_async(request), timeout=300).result
         round_trips.append(time.perf_counter() - started)
         assert result.successful, result.reason
         solves.append(float(messages.parse_reason(result.reason)['solve_time_s']))
-        client.spin_until(lambda: False, timeout=gap)    # take the published messages
+        client.trajectories.clear()
+        client.paths.clear()
     return round_trips, solves
+
+
+def series(calls, path_max_poses=None, big=False, topics=True):
+    """Run one planner; return its figures."""
+    ros_args = [] if path_max_poses is None else ['-p', f'path_max_poses:={path_max_poses}']
+    with running_planner(*ros_args, raw=True, diagnostics=False, topics=topics) as (_, client):
+        paper = plan_request(PAPER)
+        plans(client, paper, 5)                                      # warm-up
+        figures = {'floor': floor(client, calls), 'plans': plans(client, paper, calls)}
+        if big:
+            figures['big'] = plans(client, plan_request({**PAPER, 'nodes': 1_000_000}), 5)
+    return figures
+
+
+def line(label, values, unit=1e3):
+    """Print p50 and p99 of values [s] in ms."""
+    print(f'  {label:38s} p50 {percentile(values, 50) * unit:8.2f} ms   '
+          f'p99 {percentile(values, 99) * unit:8.2f} ms')
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--calls', type=int, default=50)
-    parser.add_argument('--nodes', type=int, default=10000)
-    parser.add_argument('--path-max-poses', type=int, default=None,
-                        help="the node's path_max_poses (default: the node's default)")
+    parser.add_argument('--calls', type=int, default=100)
     args = parser.parse_args()
 
     rclpy.init()
-    ros_args = ([] if args.path_max_poses is None
-                else ['-p', f'path_max_poses:={args.path_max_poses}'])
     try:
-        with running_planner(*ros_args) as (_, client):
-            request = plan_request({**PAPER, 'nodes': args.nodes})
-            for _ in range(3):                                   # warm-up
-                assert client.plan(parameters=request.parameters).successful
-            series = {gap: measure(client, request, args.calls, gap) for gap in (0.1, 0.0)}
+        default = series(args.calls, big=True)
+        full = series(args.calls, path_max_poses=10001)
+        unsubscribed = series(args.calls, topics=False)
     finally:
         rclpy.shutdown()
 
-    print(f'~/plan round trip, paper case, N = {args.nodes}, {args.calls} calls, '
-          f'this client subscribed to ~/trajectory and ~/path')
-    for gap, (round_trips, solves) in series.items():
+    base = percentile(default['floor'], 50)
+    print(f'~/plan, paper case (N = 10000), {args.calls} calls back to back; '
+          'the client takes both topics as raw CDR')
+    line('floor: idle get_parameters round trip', default['floor'])
+    for label, figures in (('default path (500 poses)', default),
+                           ('full path (10001 poses)', full),
+                           ('default path, client not subscribed to the topics', unsubscribed)):
+        round_trips, solves = figures['plans']
         overhead = [rt - s for rt, s in zip(round_trips, solves)]
-        print('  calls 0.1 s apart' if gap else '  calls back to back')
-        for label, values in (('round trip', round_trips), ('solve (node)', solves),
-                              ('round trip - solve', overhead)):
-            print(f'    {label:20s} p50 {percentile(values, 50) * 1e3:7.2f} ms   '
-                  f'p99 {percentile(values, 99) * 1e3:7.2f} ms')
+        print(f' {label}')
+        line('round trip', round_trips)
+        line('solve (node)', solves)
+        line('overhead = round trip - solve', overhead)
+        print(f'  {"overhead p50 / floor p50":38s} {percentile(overhead, 50) / base:8.2f}x')
+    round_trips, solves = default['big']
+    print(' N = 1000000 (40 MB trajectory), 5 calls')
+    line('round trip', round_trips)
+    line('solve (node)', solves)
+    print(f'  {"round trip / solve (medians)":38s} '
+          f'{statistics.median(round_trips) / statistics.median(solves):8.2f}x')
 
-    solution = solve_climb(**PAPER, nodes=args.nodes)
-    stamp = rclpy.clock.Clock().now().to_msg()
-    trajectory = messages.trajectory_message(solution)
-    poses = args.path_max_poses or 500
-    path = messages.path_message(solution, stamp, 'map', poses)
-    print('where the overhead goes (medians, measured in this process):')
-    print(f'  build Float64MultiArray ({5 * (args.nodes + 1)} doubles)   '
-          f'{median_ms(lambda: messages.trajectory_message(solution)):7.2f} ms')
-    print(f'  build nav_msgs/Path ({len(path.poses)} poses)          '
-          f"{median_ms(lambda: messages.path_message(solution, stamp, 'map', poses)):7.2f} ms")
-    print(f'  serialise the trajectory (CDR)            '
-          f'{median_ms(lambda: serialize_message(trajectory)):7.2f} ms')
-    print(f'  serialise the path (CDR)                  '
-          f'{median_ms(lambda: serialize_message(path)):7.2f} ms')
-    print('  the rest: DDS (loopback) and the two executors')
+    solution = solve_climb(**PAPER)
+    stamp = Time(sec=1, nanosec=2)
+    print('building the messages in this process (median):')
+    print(f'  ~/trajectory, 50005 doubles              '
+          f'{median_ms(lambda: messages.trajectory_bytes(solution)):8.3f} ms')
+    for poses in (500, 10001):
+        print(f'  ~/path, {poses:5d} poses                      '
+              f"{median_ms(lambda: messages.path_bytes(solution, stamp, 'map', poses)):8.3f} ms")
 
 
 if __name__ == '__main__':

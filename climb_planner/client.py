@@ -86,8 +86,9 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
     executor.add_node(client_node)
     try:
         received = []
+        # Raw: the CDR bytes as they come, read by numpy (messages.trajectory_arrays).
         client_node.create_subscription(Float64MultiArray, f'{node}/trajectory',
-                                        received.append, LATCHED)
+                                        received.append, LATCHED, raw=True)
         client = client_node.create_client(SetParametersAtomically, f'{node}/plan',
                                            qos_profile=REQUESTS)
         deadline = time.monotonic() + timeout

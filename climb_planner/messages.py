@@ -1,5 +1,8 @@
 """ClimbSolution <-> ROS messages, and the ~/plan request and reason formats. Pure functions.
 
+The two topics are written as CDR bytes (``cdr``), the same bytes rclpy would
+serialise from message objects, at array speed.
+
 ``~/trajectory`` (std_msgs/Float64MultiArray), row-major, data_offset 0::
 
     layout.dim[0] = {label: 't,h,gamma,V,x', size: 5, stride: 5 (N + 1)}
@@ -13,18 +16,13 @@ orientation the pitch gamma (a rotation of -gamma about +y, so a climb points
 the x axis up), stamp = plan stamp + t.
 """
 
-import array
-import math
 import re
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import ParameterType
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from . import cdr
 from .model import STATE_NAMES
 from .solver import check_input, ClimbSolution, ClimbStatus, REQUIRED_INPUTS
 
@@ -157,66 +155,57 @@ def parse_plan_request(parameters):
     return inputs
 
 
-def trajectory_message(solution):
-    """Pack t, h, gamma, V, x of a ClimbSolution into a Float64MultiArray."""
+def trajectory_bytes(solution):
+    """Return t, h, gamma, V, x of a ClimbSolution as a CDR Float64MultiArray (module doc)."""
     samples = len(solution.t)
-    message = Float64MultiArray()
-    message.layout.dim = [
-        MultiArrayDimension(label=TRAJECTORY_LABEL, size=5, stride=5 * samples),
-        MultiArrayDimension(label=SAMPLE_LABEL, size=samples, stride=samples),
-    ]
-    message.layout.data_offset = 0
-    rows = [solution.t] + [getattr(solution, name) for name in STATE_NAMES]
-    data = array.array('d')
-    data.frombytes(np.concatenate(rows).astype(float, copy=False).tobytes())
-    message.data = data
-    return message
+    return cdr.float64_multi_array(
+        [(TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples)],
+        [solution.t] + [getattr(solution, name) for name in STATE_NAMES])
 
 
 def trajectory_arrays(message):
-    """Unpack a ~/trajectory message: dict of t, h, gamma, V, x arrays (a copy).
+    """Unpack a ~/trajectory message: dict of t, h, gamma, V, x arrays.
 
-    Raises ValueError when the layout is not the one ``trajectory_message`` writes.
+    ``message`` is a Float64MultiArray, or its CDR bytes (a raw subscription):
+    then the arrays are read-only views into those bytes, not copies.
+
+    Raises ValueError when the layout is not the one ``trajectory_bytes`` writes.
     """
-    dims = message.layout.dim
-    if (len(dims) != 2 or dims[0].label != TRAJECTORY_LABEL or dims[0].size != 5
-            or dims[1].label != SAMPLE_LABEL or message.layout.data_offset != 0
-            or len(message.data) != 5 * dims[1].size):
+    if isinstance(message, bytes):
+        dims, data_offset, data = cdr.read_float64_multi_array(message)
+    else:
+        dims = [(d.label, d.size, d.stride) for d in message.layout.dim]
+        data_offset, data = message.layout.data_offset, np.asarray(message.data, dtype=float)
+    if (len(dims) != 2 or dims[0][:2] != (TRAJECTORY_LABEL, 5) or dims[1][0] != SAMPLE_LABEL
+            or data_offset != 0 or len(data) != 5 * dims[1][1]):
         raise ValueError('not a climb_planner trajectory layout')
-    data = np.array(message.data, dtype=float).reshape(5, dims[1].size)
-    return dict(zip(('t',) + STATE_NAMES, data))
+    return dict(zip(('t',) + STATE_NAMES, data.reshape(5, dims[1][1])))
 
 
 def path_indices(samples, max_poses):
-    """Return the sample indices the ~/path poses show: evenly spaced, both ends kept."""
+    """Return the sample indices the ~/path poses show: evenly spaced, both ends kept.
+
+    With P = min(samples, max_poses) poses the step (samples - 1) / (P - 1) is
+    at least 1, so the rounded indices are distinct and increasing.
+    """
     count = min(samples, max_poses)
-    return np.unique(np.rint(np.linspace(0, samples - 1, count)).astype(int))
+    return np.rint(np.linspace(0, samples - 1, count)).astype(np.intp)
 
 
-def add_seconds(stamp, seconds):
-    """Return the builtin_interfaces/Time ``stamp + seconds``."""
-    nanoseconds = stamp.sec * 10 ** 9 + stamp.nanosec + int(round(seconds * 1e9))
-    return Time(sec=nanoseconds // 10 ** 9, nanosec=nanoseconds % 10 ** 9)
-
-
-def path_message(solution, stamp, frame_id, max_poses):
-    """Return the climb as a nav_msgs/Path (see the module docstring for the mapping)."""
-    message = Path()
-    message.header.stamp = stamp
-    message.header.frame_id = frame_id
-    poses = []
-    for index in path_indices(len(solution.t), max_poses).tolist():
-        pose = PoseStamped()
-        pose.header.stamp = add_seconds(stamp, float(solution.t[index]))
-        pose.header.frame_id = frame_id
-        pose.pose.position.x = float(solution.x[index]) * METRES_PER_FOOT
-        pose.pose.position.z = float(solution.h[index]) * METRES_PER_FOOT
-        half_pitch = 0.5 * float(solution.gamma[index])
-        pose.pose.orientation.y = -math.sin(half_pitch)
-        pose.pose.orientation.w = math.cos(half_pitch)
-        poses.append(pose)
-    message.poses = poses
-    return message
+def path_bytes(solution, stamp, frame_id, max_poses):
+    """Return the climb as a CDR nav_msgs/Path (see the module docstring for the mapping)."""
+    indices = path_indices(len(solution.t), max_poses)
+    # Pose stamps: stamp + t, to the nanosecond.
+    nanoseconds = (stamp.sec * 10 ** 9 + stamp.nanosec
+                   + np.rint(solution.t[indices] * 1e9).astype(np.int64))
+    half_pitch = 0.5 * solution.gamma[indices]
+    poses = np.zeros((len(indices), 7))             # position x, y, z; orientation x, y, z, w
+    poses[:, 0] = solution.x[indices] * METRES_PER_FOOT
+    poses[:, 2] = solution.h[indices] * METRES_PER_FOOT
+    poses[:, 4] = -np.sin(half_pitch)               # a rotation of -gamma about +y
+    poses[:, 6] = np.cos(half_pitch)
+    return cdr.path((stamp.sec, stamp.nanosec), frame_id, *np.divmod(nanoseconds, 10 ** 9),
+                    poses)
 
 
 def stamp_text(stamp):

@@ -8,10 +8,9 @@ The node keeps its last converged plan and offers it to the solver as a warm
 start (``warm_start`` parameter) when the scheme and aircraft are unchanged;
 the solver uses it when it is close enough to help (a repeated request).
 
-A plan publishes ~/trajectory, then answers; ~/path (thousands of Python
-message objects, tens of ms to build) is built and published right after the
-answer by a callback of its own, so it does not delay the response. If plans
-come faster than paths can be built, only the newest plan's path is published.
+A plan publishes ~/trajectory and ~/path, then answers: both are written as
+CDR bytes by numpy (``cdr``), so a subscriber that reacts to the answer finds
+them already latched.
 """
 
 import contextlib
@@ -118,10 +117,6 @@ class ClimbPlannerNode(Node):
         self._health_lock = threading.Lock()
         self._plans = 0
         self._last_plan = None         # (solution, aircraft) of the last converged plan
-        self._pending_path = None      # (solution, stamp, frame_id, max_poses) to publish
-        self._path_lock = threading.Lock()
-        self._path_trigger = self.create_guard_condition(
-            self._publish_path, callback_group=MutuallyExclusiveCallbackGroup())
         self._busy = 0                 # callbacks of this node running now
         self._closing = False
         self._idle = threading.Condition()
@@ -221,9 +216,9 @@ class ClimbPlannerNode(Node):
                 self._record(settings, solution, None)
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
-            trajectory = messages.trajectory_message(solution)
-            path_request = (solution, stamp, self.get_parameter('frame_id').value,
-                            self.get_parameter('path_max_poses').value)
+            trajectory = messages.trajectory_bytes(solution)
+            path = messages.path_bytes(solution, stamp, self.get_parameter('frame_id').value,
+                                       self.get_parameter('path_max_poses').value)
         except messages.RequestError as error:
             self._record(None, None, None)
             return self._answer(response, False, f'invalid request: {error}')
@@ -235,14 +230,16 @@ class ClimbPlannerNode(Node):
         self._plans += 1
         self._last_plan = (solution, aircraft)
         self._trajectory.publish(trajectory)
-        with self._path_lock:
-            self._pending_path = path_request
-        self._path_trigger.trigger()
+        self._path.publish(path)
         self._record(settings, solution, (self._plans, stamp))
         return self._answer(response, True, messages.plan_reason(self._plans, stamp, solution))
 
     def _record(self, settings, solution, plan, error=None):
-        """Note a request's outcome in the health record and publish /diagnostics now."""
+        """Note a request's outcome in the health record and publish /diagnostics now.
+
+        (Publishing it from a callback of its own, after the answer, was measured
+        slower: that callback then competes for the GIL with the next request.)
+        """
         with self._health_lock:
             self._health.record(settings, solution, plan, error)
         self._publish_health()
@@ -260,26 +257,13 @@ class ClimbPlannerNode(Node):
             array.header.stamp = self.get_clock().now().to_msg()
             self._diagnostics.publish(array)
 
-    def _publish_path(self):
-        """Build and publish the ~/path of the newest plan (guard-condition callback)."""
-        with contextlib.suppress(_Closing), self._work():
-            self._publish_pending_path()
-
-    def _publish_pending_path(self):
-        with self._path_lock:
-            path_request, self._pending_path = self._pending_path, None
-        if path_request is None:
-            return
-        try:
-            path = messages.path_message(*path_request)
-        except Exception:  # a bad path must not take the node down
-            self.get_logger().error(traceback.format_exc())
-            return
-        self._path.publish(path)
-
     def _answer(self, response, successful, reason):
+        """Fill in the response; log a refusal as a warning, a plan at debug level.
+
+        (rclpy's logging costs ~0.1 ms a line, as much as the rest of a plan's overhead.)
+        """
         if successful:
-            self.get_logger().info(reason)
+            self.get_logger().debug(reason)
         else:
             self.get_logger().warning(reason)
         response.result = SetParametersResult(successful=successful, reason=reason)

@@ -211,3 +211,45 @@ def euler_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
         lambda g0: -euler_final_state(g0, h0, v0, x0, horizon, nodes)[0], bounds=(0.5, 1.55),
         method='bounded', options={'xatol': 1e-10})
     return -result.fun, result.x
+
+
+def trajectory_message(t, h, gamma, v, x):
+    """Build the ~/trajectory contract as a Python Float64MultiArray, field by field."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    samples = len(t)
+    message = Float64MultiArray()
+    message.layout.dim = [
+        MultiArrayDimension(label='t,h,gamma,V,x', size=5, stride=5 * samples),
+        MultiArrayDimension(label='sample', size=samples, stride=samples)]
+    message.layout.data_offset = 0
+    message.data = [float(value) for row in (t, h, gamma, v, x) for value in row]
+    return message
+
+
+def path_message(t, h, gamma, x, stamp, frame_id, max_poses):
+    """Build the ~/path contract as a Python nav_msgs/Path, pose by pose.
+
+    Poses at samples round(i N / (P - 1)), P = min(N + 1, max_poses); position
+    (x, 0, h) in metres; orientation a rotation of -gamma about +y; pose stamp
+    = stamp + t, to the nanosecond.
+    """
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+    samples = len(t)
+    count = min(samples, max_poses)
+    indices = sorted({int(round(i * (samples - 1) / (count - 1))) for i in range(count)})
+    message = Path()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    for index in indices:
+        pose = PoseStamped()
+        total = stamp.sec * 10 ** 9 + stamp.nanosec + int(round(float(t[index]) * 1e9))
+        pose.header.stamp = Time(sec=total // 10 ** 9, nanosec=total % 10 ** 9)
+        pose.header.frame_id = frame_id
+        pose.pose.position.x = float(x[index]) * 0.3048
+        pose.pose.position.z = float(h[index]) * 0.3048
+        pose.pose.orientation.y = -math.sin(0.5 * float(gamma[index]))
+        pose.pose.orientation.w = math.cos(0.5 * float(gamma[index]))
+        message.poses.append(pose)
+    return message

@@ -83,7 +83,10 @@ class PlannerProcess:
 class PlannerClient:
     """A test node: calls ~/plan, records ~/trajectory and ~/path, sets parameters."""
 
-    def __init__(self, planner='/climb_planner'):
+    def __init__(self, planner='/climb_planner', raw=False, diagnostics=True, topics=True):
+        self.raw = raw                  # receive the topics as CDR bytes (no Python objects)
+        self.with_diagnostics = diagnostics
+        self.with_topics = topics
         self.node = rclpy.create_node(f'tester_{os.getpid()}_{time.monotonic_ns()}')
         # An executor of its own, shut down before the node is destroyed (``close``).
         self.executor = SingleThreadedExecutor()
@@ -105,11 +108,14 @@ class PlannerClient:
         for subscription in list(self.node.subscriptions):
             self.node.destroy_subscription(subscription)
         self.trajectories, self.paths, self.diagnostics = [], [], []
-        self.node.create_subscription(Float64MultiArray, f'{self.planner}/trajectory',
-                                      self.trajectories.append, LATCHED)
-        self.node.create_subscription(Path, f'{self.planner}/path', self.paths.append, LATCHED)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
-                                      10)
+        if self.with_topics:
+            self.node.create_subscription(Float64MultiArray, f'{self.planner}/trajectory',
+                                          self.trajectories.append, LATCHED, raw=self.raw)
+            self.node.create_subscription(Path, f'{self.planner}/path', self.paths.append,
+                                          LATCHED, raw=self.raw)
+        if self.with_diagnostics:
+            self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                          self.diagnostics.append, 10)
 
     def health(self, predicate=lambda values: True, timeout=20.0):
         """Wait for this planner's DiagnosticStatus whose key/values satisfy ``predicate``."""
@@ -173,10 +179,10 @@ class PlannerClient:
 
 
 @contextlib.contextmanager
-def running_planner(*ros_args, planner='/climb_planner'):
+def running_planner(*ros_args, planner='/climb_planner', **client_options):
     """Start a planner process and a client for it; yield both, stop both afterwards."""
     process = PlannerProcess(*ros_args)
-    client = PlannerClient(planner=planner)
+    client = PlannerClient(planner=planner, **client_options)
     try:
         client.wait_for_planner()
         yield process, client

@@ -3,10 +3,14 @@
 import math
 
 from builtin_interfaces.msg import Time
-from climb_planner import messages, solve_climb
+from climb_planner import ClimbSolution, ClimbStatus, messages, solve_climb
+from nav_msgs.msg import Path
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rclpy.serialization import deserialize_message, serialize_message
+import references
+from std_msgs.msg import Float64MultiArray
 
 
 @pytest.fixture(scope='module')
@@ -70,8 +74,18 @@ def test_bad_speed_values_are_refused(value):
                                      PAPER_REQUEST[2]])
 
 
+def trajectory(solution):
+    """Return the node's ~/trajectory bytes of ``solution`` read back as a message object."""
+    return deserialize_message(messages.trajectory_bytes(solution), Float64MultiArray)
+
+
+def path(solution, stamp, frame_id, max_poses):
+    """Return the node's ~/path bytes read back as a message object."""
+    return deserialize_message(messages.path_bytes(solution, stamp, frame_id, max_poses), Path)
+
+
 def test_trajectory_layout_and_round_trip(solution):
-    message = messages.trajectory_message(solution)
+    message = trajectory(solution)
     samples = solution.nodes + 1
     first, second = message.layout.dim
     assert (first.label, first.size, first.stride) == ('t,h,gamma,V,x', 5, 5 * samples)
@@ -82,12 +96,14 @@ def test_trajectory_layout_and_round_trip(solution):
     for row, name in enumerate(('t', 'h', 'gamma', 'V', 'x')):
         np.testing.assert_array_equal(data[row * samples:(row + 1) * samples],
                                       getattr(solution, name))
-    arrays = messages.trajectory_arrays(message)
-    np.testing.assert_array_equal(arrays['gamma'], solution.gamma)
+    for source in (message, messages.trajectory_bytes(solution)):     # object or raw bytes
+        arrays = messages.trajectory_arrays(source)
+        for name in ('t', 'h', 'gamma', 'V', 'x'):
+            np.testing.assert_array_equal(arrays[name], getattr(solution, name))
 
 
 def test_foreign_layout_is_refused(solution):
-    message = messages.trajectory_message(solution)
+    message = trajectory(solution)
     message.layout.dim[0].label = 'something else'
     with pytest.raises(ValueError, match='layout'):
         messages.trajectory_arrays(message)
@@ -104,11 +120,11 @@ def test_path_indices_are_even_and_keep_both_ends(samples, max_poses):
 
 def test_path_matches_the_solution(solution):
     stamp = Time(sec=100, nanosec=999_000_000)
-    path = messages.path_message(solution, stamp, 'map', 100)
+    message = path(solution, stamp, 'map', 100)
     indices = messages.path_indices(solution.nodes + 1, 100)
-    assert path.header.frame_id == 'map' and path.header.stamp == stamp
-    assert len(path.poses) == 100
-    for pose, index in zip(path.poses, indices):
+    assert message.header.frame_id == 'map' and message.header.stamp == stamp
+    assert len(message.poses) == 100
+    for pose, index in zip(message.poses, indices):
         assert pose.header.frame_id == 'map'
         assert pose.pose.position.x == solution.x[index] * 0.3048      # metres (REP 103)
         assert pose.pose.position.y == 0.0
@@ -121,9 +137,11 @@ def test_path_matches_the_solution(solution):
         assert t == pytest.approx(solution.t[index], abs=1e-9)
 
 
-def test_add_seconds_carries_into_seconds():
-    assert messages.add_seconds(Time(sec=1, nanosec=900_000_000), 0.25) == Time(
-        sec=2, nanosec=150_000_000)
+def test_pose_stamps_carry_into_seconds(solution):
+    message = path(solution, Time(sec=1, nanosec=900_000_000), 'map', 5)   # t = 0, 10, ... 40
+    assert [(p.header.stamp.sec, p.header.stamp.nanosec) for p in message.poses] == [
+        (1, 900_000_000), (11, 900_000_000), (21, 900_000_000), (31, 900_000_000),
+        (41, 900_000_000)]
 
 
 def test_reason_round_trip_and_matching(solution):
@@ -135,13 +153,13 @@ def test_reason_round_trip_and_matching(solution):
     assert int(fields['iterations']) == solution.iterations
     assert float(fields['gamma']) == solution.gamma[-1]
     assert float(fields['x']) == solution.x[-1]
-    trajectory = messages.trajectory_message(solution)
-    assert messages.matches(reason, trajectory)
-    rebuilt = messages.solution_from_messages(reason, trajectory)
-    np.testing.assert_array_equal(rebuilt.h, solution.h)
-    assert rebuilt.converged and rebuilt.iterations == solution.iterations
-    other = messages.trajectory_message(solve_climb(30000.0, 960.0, 40.0, nodes=2500))
-    assert not messages.matches(reason, other)
+    for message in (trajectory(solution), messages.trajectory_bytes(solution)):
+        assert messages.matches(reason, message)
+        rebuilt = messages.solution_from_messages(reason, message)
+        np.testing.assert_array_equal(rebuilt.h, solution.h)
+        assert rebuilt.converged and rebuilt.iterations == solution.iterations
+    other = solve_climb(30000.0, 960.0, 40.0, nodes=2500)
+    assert not messages.matches(reason, messages.trajectory_bytes(other))
 
 
 def value(**fields):
@@ -166,8 +184,7 @@ def test_misfiled_values_get_a_hint_naming_the_field(horizon, reason):
 
 
 def test_the_last_pose_is_the_final_state_in_metres(solution):
-    path = messages.path_message(solution, Time(sec=1), 'map', 100)
-    last = path.poses[-1].pose.position
+    last = path(solution, Time(sec=1), 'map', 100).poses[-1].pose.position
     assert (last.x, last.y, last.z) == (solution.x[-1] * 0.3048, 0.0, 35000.0 * 0.3048)
     assert last.z == pytest.approx(10668.0, abs=1e-9)                 # 35000 ft
 
@@ -195,3 +212,60 @@ def test_health_levels_and_values(solution):
     assert values['plans refused'] == '2' and values['plan'] == '1'    # the last good plan
     health.record(settings, None, None, error='internal error: boom')
     assert health.status('n', 'n').level == DiagnosticStatus.ERROR
+
+
+def synthetic(samples, seed=0):
+    """Return a ClimbSolution of random samples (the bytes do not care what they mean)."""
+    rng = np.random.default_rng(seed)
+    h, gamma, v, x = rng.normal(size=(4, samples)) * [[30000.0], [1.0], [900.0], [1e4]]
+    return ClimbSolution(t=np.linspace(0.0, 40.0 + rng.random(), samples), h=h, gamma=gamma,
+                         V=v, x=x, converged=True, status=ClimbStatus.CONVERGED, message='',
+                         iterations=1, residual=0.0, update=0.0)
+
+
+def assert_same_cdr(ours, reference):
+    """Assert that ``ours`` are the bytes rclpy serialises from the message ``reference``.
+
+    Byte for byte, but for padding: rclpy leaves the bytes it skips to align a
+    field uninitialised (whatever was in memory). So a byte may differ only
+    inside padding: a run of under 8 bytes that are zero in ours up to an
+    aligned offset (4 after a string, 8 before doubles, counted after the header).
+    """
+    theirs = serialize_message(reference)
+    assert len(ours) == len(theirs)
+    assert deserialize_message(ours, type(reference)) == reference
+    different = np.flatnonzero(np.frombuffer(ours, np.uint8) != np.frombuffer(theirs, np.uint8))
+    runs = np.split(different, np.flatnonzero(np.diff(different) > 1) + 1) if len(
+        different) else []
+    for run in runs:
+        aligned = 4 + -(-(run[-1] + 1 - 4) // 4) * 4        # the next 4-aligned offset
+        assert aligned - run[0] < 8 and ours[run[0]:aligned] == bytes(aligned - run[0]), run
+
+
+@pytest.mark.parametrize('samples', [3, 4, 8, 1001, 100_001])
+def test_trajectory_bytes_are_what_rclpy_serialises(samples):
+    s = synthetic(samples)
+    reference = references.trajectory_message(s.t, s.h, s.gamma, s.V, s.x)
+    assert_same_cdr(messages.trajectory_bytes(s), reference)
+
+
+@pytest.mark.parametrize('frame_length', range(1, 41))
+def test_path_bytes_are_what_rclpy_serialises_for_every_frame_length(frame_length):
+    """Every alignment of the first pose and of the rest (string lengths 1-40)."""
+    s = synthetic(37, seed=frame_length)
+    frame_id = 'abcdefghij' * 4
+    stamp = Time(sec=1_797_000_000 + frame_length, nanosec=999_999_999 - frame_length)
+    for max_poses in (2, 5, 37, 1000):
+        reference = references.path_message(s.t, s.h, s.gamma, s.x, stamp,
+                                            frame_id[:frame_length], max_poses)
+        assert_same_cdr(messages.path_bytes(s, stamp, frame_id[:frame_length], max_poses),
+                        reference)
+
+
+@pytest.mark.parametrize('samples, max_poses', [(3, 500), (1001, 1001), (10_001, 500),
+                                                (100_001, 500), (100_001, 100_001)])
+def test_path_bytes_decimated_and_full(samples, max_poses):
+    s = synthetic(samples)
+    stamp = Time(sec=12, nanosec=345)
+    reference = references.path_message(s.t, s.h, s.gamma, s.x, stamp, 'map', max_poses)
+    assert_same_cdr(messages.path_bytes(s, stamp, 'map', max_poses), reference)

@@ -247,9 +247,13 @@ def test_repeated_request_is_warm_started(planner):
     assert float(warm['gamma']) == pytest.approx(float(cold['gamma']), rel=1e-12)
 
 
-def test_diagnostics_report_every_plan(paper_plan, planner):
-    result, trajectory, _ = paper_plan
+def test_diagnostics_report_every_plan(planner):
     _, tester = planner
+    tester.subscribe()
+    result = tester.plan(PAPER)
+    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+                                         for m in tester.trajectories))
+    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
     fields = messages.parse_reason(result.reason)
     status, values = tester.health(lambda v: v.get('plan') == fields['plan'])
     assert status.level == DiagnosticStatus.OK

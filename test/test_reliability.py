@@ -81,9 +81,11 @@ def test_fuzzed_parameter_sets_keep_old_values_when_refused(planner):
         before = client.wait(client.parameters.get_parameters([name])).values
         result = client.set_parameter(Parameter(name=name, value=value))
         after = client.wait(client.parameters.get_parameters([name])).values
-        if result.successful:
-            assert name in DECLARED and value.type != 0     # 0: PARAMETER_NOT_SET
-            assert after[0] == value
+        if result.successful and name not in DECLARED:
+            # rclpy's own rule: unsetting a name that is not declared changes nothing.
+            assert value.type == 0 and after == before      # 0: PARAMETER_NOT_SET
+        elif result.successful:
+            assert value.type != 0 and after[0] == value    # the node's own: never unset
             # Put it back so the next example starts from a working node.
             assert client.set_parameter(Parameter(name=name, value=before[0])).successful
         else:
