@@ -105,13 +105,14 @@ class ClimbPlannerNode(Node):
         for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
-        self.add_on_set_parameters_callback(self._check_parameters)
         # qos_overrides.<topic>.publisher.{depth,history,reliability} at start-up.
         overrides = QoSOverridingOptions.with_default_policies()
         self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED,
                                                  qos_overriding_options=overrides)
         self._path = self.create_publisher(Path, '~/path', LATCHED,
                                            qos_overriding_options=overrides)
+        # After every declaration: from here on a name not yet declared is an error.
+        self.add_on_set_parameters_callback(self._check_parameters)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._health = messages.PlannerHealth()
         self._health_lock = threading.Lock()
@@ -141,13 +142,16 @@ class ClimbPlannerNode(Node):
     def _check_parameters(self, parameters):
         """Refuse a value of this node's own parameters that breaks its rule.
 
-        rclpy checks declared types and ranges, refuses undeclared names, and
+        rclpy checks declared types and ranges, refuses undeclared names (all
+        but the empty one, which slips through its check: refused here), and
         rules on its own parameters (use_sim_time, qos_overrides.*, ...).
         """
         aircraft_changes = {}
         try:
             for parameter in parameters:
                 if parameter.name not in DECLARED_PARAMETERS:
+                    if not self.has_parameter(parameter.name):
+                        raise ValueError(f'undeclared parameter {parameter.name!r}')
                     continue
                 if parameter.type_ == Parameter.Type.NOT_SET:
                     raise ValueError(f'{parameter.name} cannot be unset')
