@@ -543,8 +543,10 @@ def resample(u, nodes):
 
     Parameters
     ----------
-    u : ndarray, shape (4, M + 1)
-        States at t_j = j T / M.
+    u : ndarray, shape (4, M + 1), or a sequence of 4 arrays of shape (M + 1,)
+        States at t_j = j T / M. Only the samples the new grid needs are read,
+        so the cost is O(nodes) whatever M is (a warm start from a 10^6-node
+        plan reads ~2 nodes + 2 samples, not 32 MB).
     nodes : int
         N: the result is at t_n = n T / N, same T.
 
@@ -552,11 +554,14 @@ def resample(u, nodes):
     -------
     ndarray, shape (4, nodes + 1)
     """
-    coarse_nodes = u.shape[1] - 1
+    coarse_nodes = len(u[0]) - 1
     position = np.arange(nodes + 1) * (coarse_nodes / nodes)
     left = np.minimum(position.astype(np.intp), coarse_nodes - 1)
     weight = position - left
-    return np.take(u, left, axis=1) * (1.0 - weight) + np.take(u, left + 1, axis=1) * weight
+    result = np.empty((len(u), nodes + 1))
+    for k, row in enumerate(u):
+        result[k] = row[left] * (1.0 - weight) + row[left + 1] * weight
+    return result
 
 
 def _relative_residual(problem, u):
@@ -574,8 +579,7 @@ def _warm_start(problem, previous, nodes):
     h is shifted by a linear ramp so that h(0) = h0 and h(t_f) = h_f, V and x by
     constants so that V(0) = V0 and x(0) = x0; gamma is kept.
     """
-    old = np.array([previous.h, previous.gamma, previous.V, previous.x], dtype=float)
-    u = resample(old, nodes)
+    u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes)
     s = np.linspace(0.0, 1.0, nodes + 1)
     u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
     u[2] += problem.speed - u[2, 0]
