@@ -1,36 +1,49 @@
 """Command line: ``climb_planner solve`` (offline) and ``climb_planner call`` (a running node).
 
-Exit status: 0 when the plan converged, 1 when it did not, 2 on invalid input
-(with a one-line error on stderr).
+Exit status (``EXIT_*``): 0 converged; 1 solved but not converged (or the
+target is unreachable); 2 invalid input; 3 an I/O or environment problem (a file
+that cannot be written, ROS 2 not installed, no node answering). Every error is
+one line on stderr, never a traceback.
 """
 
 import argparse
 import csv
 import dataclasses
+import importlib.metadata
 import json
+import math
 import sys
 
 from .model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
-from .solver import REQUIRED_INPUTS, solve_climb
+from .precompile import precompile
+from .solver import DEFAULTS, REQUIRED_INPUTS, solve_climb
+
+EXIT_CONVERGED, EXIT_NOT_CONVERGED, EXIT_INVALID, EXIT_ENVIRONMENT = 0, 1, 2, 3
 
 #: Options shared by both commands: (flag, type, help). They map to
-#: ``solve_climb`` keyword arguments and to the node's request fields.
+#: ``solve_climb`` keyword arguments and to the node's request fields; the
+#: defaults named in the help are ``solver.DEFAULTS`` (``call``: the node's).
 PROBLEM_OPTIONS = (
-    ('--target-altitude', float, 'h(t_f) [ft] (required)'),
-    ('--initial-speed', float, 'V(0) [ft/s] (required)'),
-    ('--horizon', float, 't_f [s] (required)'),
-    ('--initial-altitude', float, 'h(0) [ft] (default 0)'),
-    ('--initial-x', float, 'x(0) [ft] (default 0)'),
-    ('--nodes', int, 'Euler steps N (default 10000)'),
-    ('--tolerance', float, 'relative Newton update bound (default 1e-10)'),
-    ('--residual-tolerance', float, 'relative residual bound (default 1e-10)'),
-    ('--max-iterations', int, 'Newton steps allowed (default 50)'),
-    ('--scheme', str, "'euler' (the paper's, default) or 'rk4'"),
+    ('--target-altitude', float, 'h(t_f) [ft]'),
+    ('--initial-speed', float, 'V(0) [ft/s], > 0'),
+    ('--horizon', float, 't_f [s], > 0'),
+    ('--initial-altitude', float, 'h(0) [ft]'),
+    ('--initial-x', float, 'x(0) [ft]'),
+    ('--nodes', int, 'time steps N, 2 ... 1000000'),
+    ('--tolerance', float, 'relative Newton update bound, > 0'),
+    ('--residual-tolerance', float, 'relative residual bound, > 0'),
+    ('--max-iterations', int, 'Newton iterations allowed, 1 ... 1000'),
+    ('--scheme', str, "'euler' (the paper's) or 'rk4'"),
 )
+UNITS = dict(zip(('t',) + STATE_NAMES, ('s',) + STATE_UNITS))
 
 
 class UsageError(Exception):
     """Invalid command line or input: exit status 2 with a one-line message."""
+
+
+class EnvironmentProblem(Exception):
+    """A file cannot be written, ROS 2 is missing, no node answers: exit status 3."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,26 +51,55 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+def _version():
+    try:
+        return importlib.metadata.version('climb_planner')
+    except importlib.metadata.PackageNotFoundError:
+        return 'unknown (not installed)'
+
+
+def _option_name(flag):
+    return flag[2:].replace('-', '_')
+
+
 def build_parser():
     """Return the ``climb_planner`` argument parser."""
     parser = _Parser(prog='climb_planner', description='Plan an aircraft climb (Botelho sweep '
-                     'and Newton). Units: ft, rad, ft/s, s. CSV columns: t,h,gamma,V,x.')
-    commands = parser.add_subparsers(dest='command', required=True)
+                     'and Newton). Units: ft, rad, ft/s, s. Exit status: 0 converged, 1 not '
+                     'converged or unreachable, 2 invalid input, 3 I/O or environment problem.')
+    parser.add_argument('--version', action='version', version=f'climb_planner {_version()}')
+    commands = parser.add_subparsers(dest='command', metavar='{solve,call}')
     solve = commands.add_parser('solve', help='solve in this process')
     call = commands.add_parser('call', help="call a running node's ~/plan service")
-    for command in (solve, call):
+    for command, defaults in ((solve, 'solve'), (call, 'call')):
+        required = command.add_argument_group('required')
+        optional = command.add_argument_group('problem and solver (optional)')
         for flag, kind, text in PROBLEM_OPTIONS:
-            command.add_argument(flag, type=kind, help=text)
-        command.add_argument('--json', action='store_true',
-                             help='print one JSON object instead of text')
-        command.add_argument('--csv', metavar='PATH', help='write t,h,gamma,V,x to PATH')
-        command.add_argument('--plot', metavar='PATH', help='write a PNG of h, gamma, V, x vs t')
+            name = _option_name(flag)
+            if name in REQUIRED_INPUTS:
+                required.add_argument(flag, type=kind, required=True, help=text)
+            elif defaults == 'solve':
+                optional.add_argument(flag, type=kind, help=f'{text} (default {DEFAULTS[name]})')
+            else:
+                optional.add_argument(flag, type=kind,
+                                      help=f"{text} (default: the node's {name} parameter)")
+        output = command.add_argument_group('output')
+        output.add_argument('--json', action='store_true',
+                            help='print one JSON object (strict JSON: null for what is unknown)')
+        output.add_argument('--csv', metavar='PATH',
+                            help='write columns t,h,gamma,V,x [s, ft, rad, ft/s, ft] to PATH '
+                            '(a converged plan only)')
+        output.add_argument('--plot', metavar='PATH',
+                            help='write a figure of h, gamma, V, x against t; the format '
+                            'follows the extension (png, pdf, svg, jpg, ...; a converged plan '
+                            'only; needs matplotlib)')
     solve.add_argument('--aircraft', metavar='NAME=VALUE', action='append', default=[],
                        help="change a constant of the paper's aircraft (repeatable): "
                        + '; '.join(f'{name} = {value:g}: {AIRCRAFT_DESCRIPTIONS[name]}'
                                    for name, value in PAPER_AIRCRAFT.as_dict().items()))
     call.add_argument('--timeout', type=float, default=30.0,
-                      help='seconds to wait for the service and the trajectory (default 30)')
+                      help='seconds to wait for the service and the trajectory, > 0 '
+                      '(default 30)')
     call.add_argument('--node', default='/climb_planner',
                       help='fully qualified node name (default /climb_planner)')
     return parser
@@ -65,12 +107,8 @@ def build_parser():
 
 def problem_arguments(args):
     """Return the problem options given on the command line as ``solve_climb`` keywords."""
-    given = {flag[2:].replace('-', '_'): getattr(args, flag[2:].replace('-', '_'))
+    given = {_option_name(flag): getattr(args, _option_name(flag))
              for flag, _, _ in PROBLEM_OPTIONS}
-    missing = [name for name in REQUIRED_INPUTS if given[name] is None]
-    if missing:
-        raise UsageError('missing required option(s): '
-                         + ', '.join('--' + name.replace('_', '-') for name in missing))
     return {name: value for name, value in given.items() if value is not None}
 
 
@@ -94,36 +132,65 @@ def aircraft_argument(assignments):
         raise UsageError(f'--aircraft {error}') from None
 
 
+def _finite(value):
+    """Return ``value`` as a float, or None when it is not finite (JSON has no inf or nan)."""
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
 def summary(solution):
-    """Return the JSON-ready summary of a ClimbSolution (units in ``units``)."""
+    """Return the JSON-ready summary of a ClimbSolution (units in ``units``).
+
+    A solve that did not converge has no result: ``initial`` and ``final`` are
+    null (the arrays hold the last Newton iterate, which is not a climb).
+    """
+    converged = solution.converged
     return {
-        'converged': solution.converged,
+        'converged': converged,
         'status': solution.status.value,
         'message': solution.message,
+        'highest_reachable': _finite(solution.highest_reachable),
         'iterations': solution.iterations,
-        'residual': solution.residual,
-        'update': solution.update,
+        'residual': _finite(solution.residual),
+        'update': _finite(solution.update),
         'solve_time_s': solution.solve_time_s,
         'nodes': solution.nodes,
         'scheme': solution.scheme,
         'horizon': float(solution.t[-1]),
-        'initial': solution.state(0),
-        'final': solution.state(-1),
-        'units': dict(zip(('t',) + STATE_NAMES, ('s',) + STATE_UNITS)),
+        'initial': solution.state(0) if converged else None,
+        'final': solution.state(-1) if converged else None,
+        'units': UNITS,
     }
 
 
-def describe(solution):
-    """Return a few human-readable lines about a ClimbSolution."""
-    final = solution.state(-1)
-    return '\n'.join([
-        f'{solution.status.value}: {solution.message} '
-        f'(residual {solution.residual:.2e}, solve {solution.solve_time_s * 1e3:.2f} ms, '
-        f'N = {solution.nodes})',
-        f'gamma(0) = {solution.gamma[0]:.10f} rad',
-        f"t_f = {solution.t[-1]:g} s: h = {final['h']:.3f} ft, gamma = {final['gamma']:.10f} rad, "
-        f"V = {final['V']:.6f} ft/s, x = {final['x']:.6f} ft",
-    ])
+def refusal_summary(error, inputs):
+    """Return the summary of a plan the node answered as failed (``client.CallError``)."""
+    return {'converged': False, 'status': error.status, 'message': error.message,
+            'highest_reachable': None, 'iterations': None, 'residual': None, 'update': None,
+            'solve_time_s': None, 'nodes': inputs.get('nodes'), 'scheme': inputs.get('scheme'),
+            'horizon': inputs.get('horizon'), 'initial': None, 'final': None, 'units': UNITS}
+
+
+def describe(summary_):
+    """Return a few human-readable lines about a summary (``summary``)."""
+    head = f"{summary_['status']}: {summary_['message']}"
+    details = [f"scheme {summary_['scheme'] or '(node default)'}",
+               f"N = {summary_['nodes'] if summary_['nodes'] is not None else '(node default)'}"]
+    if summary_['residual'] is not None:
+        details.insert(0, f"residual {summary_['residual']:.2e}")
+    if summary_['solve_time_s'] is not None:
+        details.insert(1 if summary_['residual'] is not None else 0,
+                       f"solve {summary_['solve_time_s'] * 1e3:.2f} ms")
+    lines = [f"{head} ({', '.join(details)})"]
+    if not summary_['converged']:
+        if summary_['highest_reachable'] is not None:
+            lines.append(f"highest reachable h(t_f) ~ {summary_['highest_reachable']:.3f} ft")
+        return '\n'.join(lines)
+    initial, final = summary_['initial'], summary_['final']
+    lines.append(f"gamma(0) = {initial['gamma']:.10f} rad")
+    lines.append(f"t_f = {summary_['horizon']:g} s: h = {final['h']:.3f} ft, "
+                 f"gamma = {final['gamma']:.10f} rad, V = {final['V']:.6f} ft/s, "
+                 f"x = {final['x']:.6f} ft")
+    return '\n'.join(lines)
 
 
 def write_csv(solution, path):
@@ -135,10 +202,19 @@ def write_csv(solution, path):
         writer.writerows(zip(*(column.tolist() for column in columns)))
 
 
-def write_plot(solution, path):
-    """Write a PNG with h, gamma, V and x against t (the paper's Figures 1-4)."""
-    import matplotlib
+def _plot_formats():
+    """Return the file formats matplotlib can write, or raise UsageError without it."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise UsageError('--plot needs matplotlib (pip install matplotlib)') from None
     matplotlib.use('Agg')
+    from matplotlib.figure import Figure
+    return Figure().canvas.get_supported_filetypes()
+
+
+def write_plot(solution, path):
+    """Write h, gamma, V and x against t (the paper's Figures 1-4); format from the extension."""
     from matplotlib import pyplot
 
     figure, axes = pyplot.subplots(2, 2, figsize=(10, 7), sharex=True)
@@ -149,58 +225,97 @@ def write_plot(solution, path):
     for axis in axes[1]:
         axis.set_xlabel('t [s]')
     figure.suptitle(f'climb to h = {solution.h[-1]:g} ft in {solution.t[-1]:g} s '
-                    f'from V = {solution.V[0]:g} ft/s ({solution.status.value}, '
-                    f'N = {solution.nodes})')
+                    f'from V = {solution.V[0]:g} ft/s ({solution.scheme}, N = {solution.nodes})')
     figure.tight_layout()
-    figure.savefig(path, dpi=100)
-    pyplot.close(figure)
+    try:
+        figure.savefig(path, dpi=100)
+    finally:
+        pyplot.close(figure)
 
 
-def report(solution, args):
-    """Print and save a solution as the options ask; return the exit status."""
-    print(json.dumps(summary(solution)) if args.json else describe(solution))
-    if args.csv:
-        write_csv(solution, args.csv)
+def check_outputs(args):
+    """Refuse output options that cannot work, before any solving (exit status 2)."""
     if args.plot:
-        write_plot(solution, args.plot)
-    return 0 if solution.converged else 1
+        extension = args.plot.rpartition('.')[2].lower() if '.' in args.plot else ''
+        formats = _plot_formats()
+        if extension not in formats:
+            raise UsageError(f'--plot {args.plot}: unknown format {extension!r}; the extension '
+                             f'must be one of {", ".join(sorted(formats))}')
+    timeout = getattr(args, 'timeout', None)            # call only
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise UsageError(f'--timeout must be a finite number of seconds > 0, got {timeout!r}')
+
+
+def report(summary_, solution, args):
+    """Print a summary as the options ask, write the files of a converged plan; exit status."""
+    print(json.dumps(summary_, allow_nan=False) if args.json else describe(summary_))
+    if not summary_['converged']:
+        for flag in ('csv', 'plot'):
+            if getattr(args, flag):
+                print(f'climb_planner: not writing --{flag} {getattr(args, flag)}: the plan did '
+                      f"not converge ({summary_['status']})", file=sys.stderr)
+        return EXIT_NOT_CONVERGED
+    for flag, write in (('csv', write_csv), ('plot', write_plot)):
+        path = getattr(args, flag)
+        if path:
+            try:
+                write(solution, path)
+            except OSError as error:
+                raise EnvironmentProblem(f'--{flag} {path}: {error.strerror or error}') from None
+    return EXIT_CONVERGED
 
 
 def _solve(args):
+    keywords = problem_arguments(args)
+    aircraft = aircraft_argument(args.aircraft)
+    precompile()        # load the kernels first: the solve time reported is the solve's
     try:
-        solution = solve_climb(**problem_arguments(args),
-                               aircraft=aircraft_argument(args.aircraft))
+        solution = solve_climb(**keywords, aircraft=aircraft)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    return report(solution, args)
+    return report(summary(solution), solution, args)
 
 
 def _call(args):
-    from .client import CallError, call_planner   # imports rclpy: only for this command
     try:
-        solution = call_planner(problem_arguments(args), node=args.node, timeout=args.timeout)
+        from .client import CallError, call_planner   # imports rclpy: only for this command
+    except ImportError as error:
+        raise EnvironmentProblem(f'call needs ROS 2 (rclpy and the common interfaces): '
+                                 f'{error}') from None
+    inputs = problem_arguments(args)
+    try:
+        solution = call_planner(inputs, node=args.node, timeout=args.timeout)
     except CallError as error:
-        if error.invalid:
+        if error.kind == 'invalid':
             raise UsageError(str(error)) from None
-        print(f'climb_planner: {error}', file=sys.stderr)
-        return 1
-    return report(solution, args)
+        if error.kind == 'unavailable':
+            raise EnvironmentProblem(str(error)) from None
+        return report(refusal_summary(error, inputs), None, args)
+    return report(summary(solution), solution, args)
 
 
 def main(argv=None):
-    """Entry point of the ``climb_planner`` console script."""
+    """Entry point of the ``climb_planner`` console script; return the exit status."""
+    parser = build_parser()
     try:
-        args = build_parser().parse_args(argv)
-        if args.plot:
-            try:
-                import matplotlib  # noqa: F401
-            except ImportError:
-                raise UsageError('--plot needs matplotlib (pip install matplotlib)') from None
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()                           # usage on stdout, the error below
+            raise UsageError('choose a command: solve (in this process) or call (a running '
+                             'node); climb_planner COMMAND --help tells more')
+        check_outputs(args)
         return {'solve': _solve, 'call': _call}[args.command](args)
     except UsageError as error:
-        # One line, whatever the input held (an argument may contain newlines).
-        print('climb_planner: error: ' + ' '.join(str(error).split()), file=sys.stderr)
-        return 2
+        _error(error)
+        return EXIT_INVALID
+    except EnvironmentProblem as error:
+        _error(error)
+        return EXIT_ENVIRONMENT
+
+
+def _error(error):
+    # One line, whatever the input held (an argument may contain newlines).
+    print('climb_planner: error: ' + ' '.join(str(error).split()), file=sys.stderr)
 
 
 if __name__ == '__main__':

@@ -1,6 +1,7 @@
 """Call a running climb_planner node as any other ROS 2 node would (``climb_planner call``)."""
 
 import os
+import re
 import time
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -14,11 +15,28 @@ from .node import LATCHED, REQUESTS
 
 
 class CallError(RuntimeError):
-    """The call did not produce a plan; ``invalid`` is True when the request was refused."""
+    """The call did not produce a plan; ``kind`` says why.
 
-    def __init__(self, reason, invalid=False):
+    ``'invalid'``: the node refused the request (the reason names the field);
+    ``'failed'``: it planned, and the plan did not converge (``status`` and
+    ``message`` are the solver's, e.g. 'unreachable'); ``'unavailable'``: no
+    node, no answer in time, or an internal error of the node.
+    """
+
+    _FAILED = re.compile(r'^plan failed \((\w+)\): (.*)$')
+
+    def __init__(self, reason, kind='unavailable'):
         super().__init__(reason)
-        self.invalid = invalid
+        self.kind = kind
+        failed = self._FAILED.match(reason)
+        self.status, self.message = failed.groups() if failed else (None, reason)
+
+    @classmethod
+    def refused(cls, reason):
+        """Return the CallError of a ~/plan answer with ``successful`` false."""
+        if reason.startswith('invalid request'):
+            return cls(reason, 'invalid')
+        return cls(reason, 'failed' if cls._FAILED.match(reason) else 'unavailable')
 
 
 def plan_request(inputs):
@@ -101,7 +119,7 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
             raise CallError(f'no response from {node}/plan within {timeout:g} s')
         result = future.result().result
         if not result.successful:
-            raise CallError(result.reason, invalid=result.reason.startswith('invalid request'))
+            raise CallError.refused(result.reason)
         while time.monotonic() < deadline:
             for message in received:
                 if messages.matches(result.reason, message):

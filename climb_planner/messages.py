@@ -24,7 +24,8 @@ from rcl_interfaces.msg import ParameterType
 
 from . import cdr
 from .model import STATE_NAMES
-from .solver import check_input, ClimbSolution, ClimbStatus, REQUIRED_INPUTS
+from .solver import (check_input, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
+                     REQUIRED_INPUTS)
 
 #: ~/path positions are metres (REP 103); the solver's are feet.
 METRES_PER_FOOT = 0.3048
@@ -245,7 +246,8 @@ def solution_from_messages(reason, trajectory):
     arrays = trajectory_arrays(trajectory)
     return ClimbSolution(
         converged=True, status=ClimbStatus.CONVERGED,
-        message=f"converged in {fields['iterations']} Newton iterations",
+        message=MESSAGES[ClimbStatus.CONVERGED].format(
+            newton_steps=newton_steps(int(fields['iterations']))),
         iterations=int(fields['iterations']), residual=float(fields['residual']),
         update=float(fields['update']), solve_time_s=float(fields['solve_time_s']),
         scheme=fields['scheme'], warm_start=fields['warm_start'] == 'yes',

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from . import rules
 from ._jit import kernel
 
 #: The states, in the paper's order u1..u4, and their units.
@@ -49,17 +50,14 @@ class AircraftParameters:
     drag_a1: float = 0.0058                       # ... + drag_a1 a
     drag_a0: float = 0.2204 * 1.8                 # ... + drag_a0
 
+    #: The constants that must be > 0; every one must be a finite real number.
+    POSITIVE = ('mass', 'wing_area', 'gravity', 'sea_level_density', 'density_scale_height')
+
     def __post_init__(self):
         for field in fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f'{field.name} must be a real number, got {value!r}')
-            if not math.isfinite(value):
-                raise ValueError(f'{field.name} must be finite, got {value!r}')
-        for name in ('mass', 'wing_area', 'gravity', 'sea_level_density',
-                     'density_scale_height'):
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f'{name} must be > 0, got {getattr(self, name)!r}')
+            rule = rules.positive if field.name in self.POSITIVE else rules.real
+            # Stored as a float whatever real number came (numpy scalars too).
+            object.__setattr__(self, field.name, rule(field.name, getattr(self, field.name)))
 
     @property
     def lift_coefficient(self):

@@ -39,7 +39,7 @@ from . import messages
 from .entry import StopSignals
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 from .precompile import precompile
-from .solver import check_input, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
+from .solver import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
 
 #: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
@@ -51,23 +51,25 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 REQUESTS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
-#: Defaults of the solver settings a request may override (``solve_climb`` keywords).
-SOLVER_PARAMETERS = {
-    'nodes': (10000, 'Euler steps N of a plan (the trajectory has N + 1 samples)',
+#: The solver settings a request may override (``solve_climb`` keywords): what each
+#: is and its range; the defaults are ``solver.DEFAULTS``.
+_SOLVER_SETTINGS = {
+    'nodes': ('time steps N of a plan (the trajectory has N + 1 samples)',
               {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES, step=1)]}),
-    'tolerance': (1e-10, 'largest Newton update, in max-norm relative to 1 + max|state|, '
-                  'at which a plan has converged (together with residual_tolerance); > 0', {}),
-    'residual_tolerance': (1e-10, 'largest discrete residual u(n+1) - Phi(u(n)), in max-norm '
-                           'relative to 1 + max|state|, at which a plan has converged '
-                           '(together with tolerance); > 0', {}),
-    'max_iterations': (50, 'Newton steps allowed per plan',
+    'tolerance': ('largest Newton update, in max-norm relative to 1 + max|state|, at which a '
+                  'plan has converged (together with residual_tolerance); > 0', {}),
+    'residual_tolerance': ('largest discrete residual u(n+1) - Phi(u(n)), in max-norm relative '
+                           'to 1 + max|state|, at which a plan has converged (together with '
+                           'tolerance); > 0', {}),
+    'max_iterations': ('Newton iterations allowed per plan',
                        {'integer_range': [IntegerRange(from_value=1, to_value=MAX_ITERATIONS_CAP,
                                                        step=1)]}),
-    'initial_altitude': (0.0, 'h(0) [ft] when a request does not give it; finite', {}),
-    'initial_x': (0.0, 'x(0) [ft] when a request does not give it; finite', {}),
-    'scheme': ('euler', "time stepping: 'euler' (the paper's, first order) or 'rk4' "
-               '(fourth order; ~200 nodes reach 1e-9 rad)', {}),
+    'initial_altitude': ('h(0) [ft] when a request does not give it; finite', {}),
+    'initial_x': ('x(0) [ft] when a request does not give it; finite', {}),
+    'scheme': ("time stepping: 'euler' (the paper's, first order) or 'rk4' (fourth order; "
+               '~200 steps reach 1e-9 rad)', {}),
 }
+SOLVER_PARAMETERS = {name: (DEFAULTS[name], *rest) for name, rest in _SOLVER_SETTINGS.items()}
 #: The aircraft model's constants, as parameters ``aircraft.<name>`` (paper defaults).
 AIRCRAFT_PREFIX = 'aircraft.'
 AIRCRAFT_PARAMETERS = {AIRCRAFT_PREFIX + name: (float(value), AIRCRAFT_DESCRIPTIONS[name], {})

@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 from enum import Enum
 import functools
 import math
-import numbers
 import time
 from typing import NamedTuple
 
 import numpy as np
 
+from . import rules
 from ._jit import kernel
 from .model import AircraftParameters, PAPER_AIRCRAFT, STATE_NAMES
 from .schemes import EULER, euler_step, MARCHES, ORDERS, RK4, rk4_step, SCHEMES
@@ -83,8 +83,8 @@ _STATUSES = (ClimbStatus.CONVERGED, ClimbStatus.MAX_ITERATIONS, ClimbStatus.SING
 _CONVERGED, _MAX_ITERATIONS, _SINGULAR_SWEEP, _DIVERGED, _STALLED = range(len(_STATUSES))
 
 MESSAGES = {
-    ClimbStatus.CONVERGED: 'converged in {iterations} Newton iterations',
-    ClimbStatus.MAX_ITERATIONS: ('not converged after {iterations} Newton iterations '
+    ClimbStatus.CONVERGED: 'converged in {newton_steps}',
+    ClimbStatus.MAX_ITERATIONS: ('not converged after {newton_steps} '
                                  '(update {update:.3g}, residual {residual:.3g})'),
     ClimbStatus.SINGULAR: ('singular sweep at Newton iteration {iterations}, step {step}: '
                            'the linearised system does not determine the climb'),
@@ -96,6 +96,11 @@ MESSAGES = {
                               '{speed:g} ft/s; highest reachable ~ {bound:.0f} ft '
                               '(gamma(0) = {gamma0:.4f} rad)'),
 }
+
+
+def newton_steps(count):
+    """Return '1 Newton iteration' or 'N Newton iterations'."""
+    return f'{count} Newton iteration' + ('' if count == 1 else 's')
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,30 +164,6 @@ class ClimbSolution:
         return {name: float(getattr(self, name)[index]) for name in STATE_NAMES}
 
 
-def _real(name, value):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{name} must be a real number, got {value!r}')
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f'{name} must be finite, got {value!r}')
-    return value
-
-
-def _positive(name, value):
-    value = _real(name, value)
-    if value <= 0.0:
-        raise ValueError(f'{name} must be > 0, got {value!r}')
-    return value
-
-
-def _integer(name, value, low, high):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f'{name} must be an integer, got {value!r}')
-    if not low <= value <= high:
-        raise ValueError(f'{name} must be in [{low}, {high}], got {value!r}')
-    return int(value)
-
-
 def _choice(name, value, choices=tuple(SCHEMES)):
     if value not in choices:
         raise ValueError(f'{name} must be one of {", ".join(choices)}, got {value!r}')
@@ -191,21 +172,27 @@ def _choice(name, value, choices=tuple(SCHEMES)):
 
 #: The rule each input of ``solve_climb`` follows (shared with the ROS node).
 INPUT_RULES = {
-    'target_altitude': _real,
-    'initial_speed': _positive,
-    'horizon': _positive,
-    'initial_altitude': _real,
-    'initial_x': _real,
-    'nodes': functools.partial(_integer, low=2, high=MAX_NODES),
-    'tolerance': _positive,
-    'residual_tolerance': _positive,
-    'max_iterations': functools.partial(_integer, low=1, high=MAX_ITERATIONS_CAP),
+    'target_altitude': rules.real,
+    'initial_speed': rules.positive,
+    'horizon': rules.positive,
+    'initial_altitude': rules.real,
+    'initial_x': rules.real,
+    'nodes': functools.partial(rules.integer, low=2, high=MAX_NODES),
+    'tolerance': rules.positive,
+    'residual_tolerance': rules.positive,
+    'max_iterations': functools.partial(rules.integer, low=1, high=MAX_ITERATIONS_CAP),
     'scheme': _choice,
 }
 
 
 #: The inputs ``solve_climb`` cannot do without.
 REQUIRED_INPUTS = ('target_altitude', 'initial_speed', 'horizon')
+
+#: Every default of an optional input, in one place: ``solve_climb``, the node's
+#: parameters, the CLI help and config/climb_planner.yaml all read or are tested
+#: against this table.
+DEFAULTS = {'initial_altitude': 0.0, 'initial_x': 0.0, 'nodes': 10000, 'tolerance': 1e-10,
+            'residual_tolerance': 1e-10, 'max_iterations': 50, 'scheme': 'euler'}
 
 
 def check_input(name, value):
@@ -622,9 +609,12 @@ def highest_reachable(problem, nodes):
     return final_altitude(gamma0), gamma0
 
 
-def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0,
-                initial_x=0.0, nodes=10000, tolerance=1e-10, residual_tolerance=1e-10,
-                max_iterations=50, scheme='euler', aircraft=None, initial_guess=None):
+def solve_climb(target_altitude, initial_speed, horizon, *,
+                initial_altitude=DEFAULTS['initial_altitude'], initial_x=DEFAULTS['initial_x'],
+                nodes=DEFAULTS['nodes'], tolerance=DEFAULTS['tolerance'],
+                residual_tolerance=DEFAULTS['residual_tolerance'],
+                max_iterations=DEFAULTS['max_iterations'], scheme=DEFAULTS['scheme'],
+                aircraft=None, initial_guess=None):
     """Plan a climb: solve the discrete two-point problem by damped Newton + sweep.
 
     Boundary conditions: h(0) = initial_altitude, V(0) = initial_speed,
@@ -714,7 +704,8 @@ def solve_climb(target_altitude, initial_speed, horizon, *, initial_altitude=0.0
                                math.inf, math.inf, outcome.history if outcome else (), -1)
     status, iterations, residual, update, history, step = outcome
     message = MESSAGES[status].format(
-        iterations=iterations, step=step, update=update, residual=residual,
+        newton_steps=newton_steps(iterations), iterations=iterations, step=step,
+        update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,
         bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan)
     return ClimbSolution(

@@ -3,6 +3,7 @@
 import csv
 import dataclasses
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -13,6 +14,13 @@ import pytest
 from rosnode import PlannerProcess
 
 PAPER_ARGS = ['--target-altitude', '35000', '--initial-speed', '960', '--horizon', '40']
+
+
+def strict_json(text):
+    """Parse JSON, refusing NaN and Infinity (not JSON, though Python writes them)."""
+    def refuse(constant):
+        raise ValueError(f'not JSON: {constant}')
+    return json.loads(text, parse_constant=refuse)
 
 
 def run(*args):
@@ -88,14 +96,23 @@ def test_call_a_running_node(tmp_path):
         refused = run('call', *PAPER_ARGS, '--horizon', '-3', '--timeout', '60')
         assert refused.returncode == 2
         assert 'horizon must be > 0' in refused.stderr
+        # A plan that fails: the same outputs as `solve` gives for it, files refused.
+        failed = run('call', '--target-altitude', '40000', '--initial-speed', '960',
+                     '--horizon', '40', '--nodes', '2000', '--json', '--csv',
+                     str(tmp_path / 'no.csv'), '--timeout', '60')
+        assert failed.returncode == 1, failed.stderr
+        summary = strict_json(failed.stdout)
+        assert summary['converged'] is False and summary['status'] == 'unreachable'
+        assert summary['final'] is None and 'highest reachable ~ 3' in summary['message']
+        assert not (tmp_path / 'no.csv').exists() and 'not writing --csv' in failed.stderr
     finally:
         process.kill()
 
 
-def test_call_without_a_node_times_out_cleanly():
+def test_call_without_a_node_is_an_environment_problem():
     done = run('call', *PAPER_ARGS, '--node', '/nobody_here', '--timeout', '1')
-    assert done.returncode == 1
-    assert 'not available' in done.stderr and 'Traceback' not in done.stderr
+    assert done.returncode == 3
+    assert done.stderr.count('\n') == 1 and 'not available after 1 s' in done.stderr
 
 
 def test_solve_with_rk4_and_another_aircraft():
@@ -117,3 +134,87 @@ def test_solve_with_rk4_and_another_aircraft():
 def test_bad_aircraft_and_scheme_exit_2(args, message):
     done = run('solve', *PAPER_ARGS, *args)
     assert done.returncode == 2 and message in done.stderr, done.stderr
+
+
+UNREACHABLE = ['--target-altitude', '40000', '--initial-speed', '960', '--horizon', '40']
+
+
+def test_unreachable_prints_the_bound_never_a_final_state(tmp_path):
+    text = run('solve', *UNREACHABLE, '--nodes', '2000')
+    assert text.returncode == 1
+    lines = text.stdout.splitlines()
+    assert lines[0].startswith('unreachable: target 40000 ft is not reachable')
+    assert 'scheme euler' in lines[0] and 'N = 2000' in lines[0]
+    assert lines[1].startswith('highest reachable h(t_f) ~ 3763')
+    assert len(lines) == 2 and 't_f =' not in text.stdout        # no 'final state'
+    done = run('solve', *UNREACHABLE, '--nodes', '2000', '--json', '--csv',
+               str(tmp_path / 'x.csv'), '--plot', str(tmp_path / 'x.png'))
+    assert done.returncode == 1
+    summary = strict_json(done.stdout)
+    local = solve_climb(40000, 960, 40, nodes=2000)
+    assert summary['status'] == 'unreachable' and summary['residual'] is None
+    assert summary['highest_reachable'] == local.highest_reachable
+    assert summary['initial'] is None and summary['final'] is None
+    assert not list(tmp_path.iterdir())                  # nothing written for a failed plan
+    assert done.stderr.count('not writing') == 2
+
+
+@pytest.mark.parametrize('args, status, message', [
+    (['--csv', '/nonexistent/dir/x.csv'], 3, 'No such file or directory'),
+    (['--csv', '.'], 3, 'Is a directory'),
+    (['--plot', 'x.xyz'], 2, "unknown format 'xyz'"),
+    (['--plot', 'x'], 2, "unknown format ''"),
+])
+def test_output_problems_are_one_line_with_their_status(args, status, message):
+    done = run('solve', *PAPER_ARGS, '--nodes', '300', *args)
+    assert done.returncode == status
+    assert done.stderr.count('\n') == 1 and message in done.stderr, done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+@pytest.mark.parametrize('extension', ['pdf', 'svg', 'jpg'])
+def test_plot_formats_follow_the_extension(tmp_path, extension):
+    path = tmp_path / f'climb.{extension}'
+    assert run('solve', *PAPER_ARGS, '--nodes', '300', '--plot', str(path)).returncode == 0
+    magic = {'pdf': b'%PDF', 'svg': b'<?xml', 'jpg': b'\xff\xd8\xff'}[extension]
+    assert path.read_bytes().startswith(magic)
+
+
+@pytest.mark.parametrize('timeout', ['-1', '0', 'nan', 'inf'])
+def test_call_timeout_must_be_positive(timeout):
+    done = run('call', *PAPER_ARGS, '--timeout', timeout)
+    assert done.returncode == 2 and '--timeout must be a finite number of seconds > 0' in (
+        done.stderr)
+
+
+def test_call_without_ros_is_an_environment_problem(tmp_path):
+    """An install without ROS 2: rclpy cannot be imported."""
+    (tmp_path / 'rclpy').mkdir()
+    (tmp_path / 'rclpy' / '__init__.py').write_text('raise ImportError("no rclpy here")\n')
+    done = subprocess.run([sys.executable, '-m', 'climb_planner.cli', 'call', *PAPER_ARGS],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, 'PYTHONPATH': str(tmp_path)})
+    assert done.returncode == 3
+    assert done.stderr == 'climb_planner: error: call needs ROS 2 (rclpy and the common ' \
+        'interfaces): no rclpy here\n'
+
+
+def test_version_usage_and_help_tell_the_truth():
+    version = run('--version')
+    assert version.returncode == 0 and version.stdout.startswith('climb_planner 0.1.0')
+    bare = run()
+    assert bare.returncode == 2 and bare.stdout.startswith('usage: climb_planner')
+    assert bare.stderr.count('\n') == 1 and 'choose a command' in bare.stderr
+    solve_help = ' '.join(run('solve', '--help').stdout.split())
+    call_help = ' '.join(run('call', '--help').stdout.split())
+    from climb_planner.solver import DEFAULTS
+    assert f"(default {DEFAULTS['nodes']})" in solve_help
+    assert "(default: the node's nodes parameter)" in call_help
+    assert 'default 10000' not in call_help
+    for text in (solve_help, call_help):
+        assert 'required: --target-altitude TARGET_ALTITUDE' in text
+
+
+def test_one_iteration_is_singular():
+    done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '1')
+    assert done.returncode == 1 and 'after 1 Newton iteration (' in done.stdout

@@ -97,7 +97,7 @@ def test_more_iterations_than_allowed_is_reported():
     assert not solution.converged
     assert solution.status is ClimbStatus.MAX_ITERATIONS
     assert solution.iterations == 1
-    assert solution.message.startswith('not converged after 1 Newton iterations')
+    assert solution.message.startswith('not converged after 1 Newton iteration ')
 
 
 @pytest.mark.parametrize('kwargs, rule', [
