@@ -33,7 +33,7 @@ from rosnode import PlannerClient
 seed, calls, timeout = {seed}, {calls}, {timeout}
 rng = random.Random(seed)
 rclpy.init()
-client = PlannerClient()
+client = PlannerClient(raw=True, diagnostics=False)   # topics as bytes: the node is measured
 client.wait_for_planner()
 print('ready', flush=True)
 sys.stdin.readline()                                                    # start together

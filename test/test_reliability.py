@@ -201,3 +201,14 @@ def test_oversized_plan_is_refused_before_solving(planner):
                                               integer_value=1_000_001)).successful is False
     assert client.set_parameter(raw_parameter('tolerance', DOUBLE,
                                               double_value=0.0)).successful is False
+
+
+def test_a_burst_over_dds_is_answered_in_full_and_in_order(planner):
+    """40 plans in flight at once to the node's own process (the ROS default keeps 10)."""
+    _, client = planner
+    futures = [client.call_async(plan_request({**PAPER, 'nodes': 200 + i})) for i in range(40)]
+    assert client.spin_until(lambda: all(f.done() for f in futures), timeout=300)
+    fields = [messages.parse_reason(f.result().result.reason) for f in futures]
+    assert [int(f['nodes']) for f in fields] == [200 + i for i in range(40)]
+    numbers = [int(f['plan']) for f in fields]
+    assert numbers == sorted(numbers) and len(set(numbers)) == 40
