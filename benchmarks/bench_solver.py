@@ -4,11 +4,11 @@ Prints, for the paper case (h_f = 35000 ft, V0 = 960 ft/s, t_f = 40 s, N = 10000
 the median wall time of ``solve_climb`` after warm-up; the same Newton with
 ``scipy.linalg.solve_banded`` linear steps (same discretisation, guess and
 stopping rule); ``scipy.integrate.solve_bvp`` on the continuous problem
-(tol 1e-8, for context); then N = 10^3 .. 10^6 with peak extra memory; and the
-cold start (import + first solve) of a fresh process with an empty numba cache
-(compiles) and of a second one (loads the cache). Then RK4 on 200 nodes against
-solve_bvp, its error (against shooting with solve_ivp, rtol 1e-12) and observed
-order, and hard and unreachable targets.
+(tol 1e-8, for context); then N = 10^3 .. 10^6 with peak extra memory. Then RK4
+on 200 nodes against solve_bvp, its error (against shooting with solve_ivp, rtol
+1e-12) and observed order, hard and unreachable targets, and the cold start
+(import + ``precompile()``, every kernel ready) of a fresh process with an empty
+kernel cache (compiles) and of a second one (loads the cache).
 
 Run: python benchmarks/bench_solver.py [--repeat 30]
 """
@@ -33,8 +33,8 @@ import references  # noqa: E402, I100  (the test suite's independent references)
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
 HARD = [(37630.0, 960.0, 40.0, 0.0), (10000.0, 500.0, 120.0, 0.0), (0.0, 900.0, 60.0, 30000.0),
         (40000.0, 960.0, 40.0, 0.0), (35000.0, 500.0, 40.0, 0.0)]
-COLD_START = ('import time; t = time.perf_counter(); from climb_planner import solve_climb; '
-              's = solve_climb(35000, 960, 40); print(time.perf_counter() - t, s.converged)')
+COLD_START = ('import time; t = time.perf_counter(); from climb_planner import precompile; '
+              'precompile.precompile(); print(time.perf_counter() - t)')
 
 
 def median_time(function, repeat, warmup=2):
@@ -67,7 +67,7 @@ def bvp_paper_case():
 
 
 def cold_start_seconds():
-    """Import + first solve in two fresh processes sharing a new, empty numba cache."""
+    """Import + every kernel ready, in two fresh processes sharing a new, empty kernel cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, PYTHONPATH=os.path.join(HERE, '..'), NUMBA_CACHE_DIR=cache)
         runs = []
@@ -146,8 +146,8 @@ def main():
               f'{solution.message}')
 
     compile_run, cached_run = cold_start_seconds()
-    print(f'cold start, import + first solve: {compile_run:.2f} s with an empty numba cache '
-          f'(compiles), {cached_run:.2f} s in the next process (loads the cache)')
+    print(f'cold start, import + every kernel ready (precompile): {compile_run:.2f} s with an '
+          f'empty kernel cache (compiles), {cached_run:.2f} s in the next process (loads it)')
 
 
 if __name__ == '__main__':
