@@ -67,10 +67,15 @@ _VALUE_FIELDS = {ParameterType.PARAMETER_BOOL: 'bool_value',
                  ParameterType.PARAMETER_INTEGER_ARRAY: 'integer_array_value',
                  ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
                  ParameterType.PARAMETER_STRING_ARRAY: 'string_array_value'}
-#: How a request writes a value of each field kind: (type code, field).
-_HOW_TO_SEND = {'double': '{type: 3, double_value: ...} (or type: 2, integer_value)',
-                'integer': '{type: 2, integer_value: ...}',
-                'string': '{type: 4, string_value: ...}'}
+#: Per field kind: the ParameterValue types accepted, what to call them, how to send one.
+_KINDS = {
+    'double': ((ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER),
+               'a double or an integer',
+               '{type: 3, double_value: ...} (or type: 2, integer_value)'),
+    'integer': ((ParameterType.PARAMETER_INTEGER,), 'an integer',
+                '{type: 2, integer_value: ...}'),
+    'string': ((ParameterType.PARAMETER_STRING,), 'a string', '{type: 4, string_value: ...}'),
+}
 
 
 def _type_label(code):
@@ -98,20 +103,15 @@ def _value_of(parameter, kind):
     is a missing ``type``: the caller meant something else than what would be read.
     """
     value = parameter.value
+    accepted, expected, how = _KINDS[kind]
     misplaced = _misplaced_value(value)
     if value.type == ParameterType.PARAMETER_NOT_SET:
         hint = f', but {misplaced[0]} holds {misplaced[1]!r}' if misplaced else ''
         raise RequestError(f'{parameter.name}: no type given (type 0, not set){hint}; '
-                           f'send {_HOW_TO_SEND[kind]}')
-    accepted = {'string': (ParameterType.PARAMETER_STRING,),
-                'integer': (ParameterType.PARAMETER_INTEGER,),
-                'double': (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER)}
-    if value.type not in accepted[kind]:
-        expected = {'double': 'a double or an integer', 'integer': 'an integer',
-                    'string': 'a string'}[kind]
+                           f'send {how}')
+    if value.type not in accepted:
         got = _TYPE_NAMES.get(value.type, f'unknown type {value.type}')
-        raise RequestError(f'{parameter.name} must be {expected}, got {got}; '
-                           f'send {_HOW_TO_SEND[kind]}')
+        raise RequestError(f'{parameter.name} must be {expected}, got {got}; send {how}')
     if misplaced:
         raise RequestError(
             f'{parameter.name}: type {_type_label(value.type)} reads '

@@ -256,12 +256,18 @@ class ClimbPlannerNode(Node):
             self._publish_health()
 
     def _publish_health(self):
-        """Publish the planner's DiagnosticStatus (1 Hz timer, and after every request)."""
-        with self._health_lock:
-            array = DiagnosticArray(status=[self._health.status(
-                f'{self.get_name()}: planner', self.get_fully_qualified_name())])
-            array.header.stamp = self.get_clock().now().to_msg()
-            self._diagnostics.publish(array)
+        """Publish the planner's DiagnosticStatus (1 Hz timer, and after every request).
+
+        A failure here is logged, never raised: it must not take the planner down.
+        """
+        try:
+            with self._health_lock:
+                array = DiagnosticArray(status=[self._health.status(
+                    f'{self.get_name()}: planner', self.get_fully_qualified_name())])
+                array.header.stamp = self.get_clock().now().to_msg()
+                self._diagnostics.publish(array)
+        except Exception:
+            self.get_logger().error(traceback.format_exc())
 
     def _answer(self, response, successful, reason):
         """Fill in the response; log a refusal as a warning, a plan at debug level.

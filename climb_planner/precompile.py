@@ -9,9 +9,10 @@ Every kernel has one specialisation (all arguments are float64 arrays, floats
 and ints); ``precompile`` reaches all of them by running tiny solves down every
 path: both schemes, the coarse-grid ladder, a warm start and an unreachable
 target (the reachability search). With an empty cache it compiles the RK4
-passes and both forward marches in a second process while this one compiles
-the Euler passes and the sweep, then loads the other's work from the cache: two
-cores halve the wait. When the cache is complete (a marker file) it only loads.
+passes and the RK4 march in a second process while this one compiles the sweep,
+the Euler passes and the Euler march, then Newton, loading the other's work from
+the cache: on two cores ~4.5 s instead of ~6.6 s (numba's own front end, not
+LLVM, is what costs). When the cache is complete (a marker file) it only loads.
 """
 
 import os
