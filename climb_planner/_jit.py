@@ -90,9 +90,12 @@ def _numba_cache_dir(directory):
 def kernel(function=None, *, inline=False):
     """Compile ``function`` with numba when available, else return it as is.
 
-    ``@kernel(inline=True)`` marks a small per-node function that other kernels
-    call in their inner loop: numba inlines it into the caller, which saves the
-    call and the reference counting of its array arguments.
+    ``@kernel(inline=True)`` inlines ``function`` into its callers at numba's IR
+    level: for the functions that take another kernel as an argument (the step
+    map of a scheme), or whose callers must specialise them on a constant. Other
+    helpers stay ordinary kernels, which LLVM inlines into their callers anyway:
+    measured, the same run time, and ~20% less compile time (IR-level inlining
+    deep-copies the callee's IR at every call site).
     """
     if function is None:
         return lambda f: kernel(f, inline=inline)

@@ -112,7 +112,7 @@ AIRCRAFT_DESCRIPTIONS = {
 }
 
 
-@kernel(inline=True)
+@kernel
 def rhs_and_jacobian(h, gamma, V, constants, f, jac, with_jacobian):
     """Evaluate f(u) and, when asked, df/du at one state.
 

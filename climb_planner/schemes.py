@@ -26,7 +26,7 @@ SCHEMES = {'euler': EULER, 'rk4': RK4}
 ORDERS = {EULER: 1, RK4: 4}
 
 
-@kernel(inline=True)
+@kernel
 def _finish(u_n, increment, a, g):
     """Turn the increment and ``a = A - I`` into Phi - u (kept), A and g."""
     for k in range(4):

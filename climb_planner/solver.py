@@ -310,7 +310,7 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     return _OK, -1, _relative_max(residual, size)
 
 
-@kernel(inline=True)
+@kernel
 def _relative_max(values, size):
     """``max_k values[k] / (1 + size[k])``: the relative max-norm of the module docstring."""
     largest = 0.0

@@ -36,7 +36,7 @@ class SingularStepError(ArithmeticError):
         self.step = step
 
 
-@kernel(inline=True)
+@kernel
 def forward_step(n, a, g, h0, v0, x0, m, z):
     """Do one step of the forward recursion.
 
