@@ -62,8 +62,12 @@ def node():
     """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
     signals = StopSignals()
     try:
+        # The kernels first, before rclpy is even imported: with the ROS libraries
+        # loaded, numba compiles ~20% slower (measured: 4.6 s against 3.8 s).
+        from .precompile import precompile
+        precompile()
         from .node import main
-    except KeyboardInterrupt:       # stopped while importing
+    except KeyboardInterrupt:       # stopped while starting
         return 0
     return main(signals=signals)
 
