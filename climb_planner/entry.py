@@ -22,10 +22,14 @@ class StopSignals:
     executor threads still use it.
 
     Here a signal writes a byte to a pipe, on which ``wait`` blocks the main
-    thread; ``serve`` then stops the node in order. The handler takes no lock:
-    Python runs it between any two bytecodes of the main thread, possibly
-    inside ``threading`` code holding the very lock it would take (a second
-    SIGINT inside the first one's ``Event.set`` deadlocked that way). While
+    thread; ``serve`` then stops the node in order. The byte is written by
+    Python's C-level handler itself (``signal.set_wakeup_fd``): the kernel may
+    deliver the signal to any thread (DDS has many), and then the main thread,
+    blocked in ``read``, is never interrupted to run a Python handler (that hung
+    a node in a volley of signals). The Python handler takes no lock: Python
+    runs it between any two bytecodes of the main thread, possibly inside
+    ``threading`` code holding the very lock it would take (a second SIGINT
+    inside the first one's ``Event.set`` deadlocked that way). While
     ``starting`` is True (imports, kernel compilation: before rclpy is
     initialised, so nothing needs cleaning up) the first signal also raises
     KeyboardInterrupt, to abandon the start at once.
@@ -36,10 +40,12 @@ class StopSignals:
     def __init__(self):
         self.starting = True
         self.signalled = False
+        self.requested = False
         self._read, self._write = os.pipe()
         os.set_blocking(self._write, False)
         for number in self.SIGNALS:
             signal.signal(number, self._handle)
+        signal.set_wakeup_fd(self._write, warn_on_full_buffer=False)
 
     def _handle(self, number, frame):
         first = not self.signalled
@@ -49,13 +55,19 @@ class StopSignals:
             raise KeyboardInterrupt
 
     def set(self):  # noqa: A003 (the name threading.Event has: serve takes either)
-        """Ask the node to stop (from a handler or any thread)."""
+        """Ask the node to stop (from the handler, or from any thread)."""
+        self.requested = True
         with contextlib.suppress(BlockingIOError):     # the pipe is full: a stop is pending
             os.write(self._write, b'\0')
 
     def wait(self):
-        """Block until ``set`` was called (by a signal, or by the executor thread)."""
-        os.read(self._read, 1)
+        """Block until ``set`` was called (by a signal's handler, or by the executor thread).
+
+        A wake-up byte of a signal whose Python handler has not run yet is
+        followed by the handler's own byte, so the loop never blocks for good.
+        """
+        while not self.requested:
+            os.read(self._read, 1)
 
 
 def node():
