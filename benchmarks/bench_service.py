@@ -103,6 +103,7 @@ def main():
         default = series(args.calls, big=True)
         full = series(args.calls, path_max_poses=10001)
         unsubscribed = series(args.calls, topics=False)
+        full_unsubscribed = series(args.calls, path_max_poses=10001, topics=False)
     finally:
         rclpy.shutdown()
 
@@ -112,7 +113,8 @@ def main():
     line('floor: idle get_parameters round trip', default['floor'])
     for label, figures in (('default path (500 poses)', default),
                            ('full path (10001 poses)', full),
-                           ('default path, client not subscribed to the topics', unsubscribed)):
+                           ('default path, client not subscribed to the topics', unsubscribed),
+                           ('full path, client not subscribed', full_unsubscribed)):
         round_trips, solves = figures['plans']
         overhead = [rt - s for rt, s in zip(round_trips, solves)]
         print(f' {label}')
