@@ -3,8 +3,9 @@
 Building Python message objects costs ~20 us a pose and rclpy then walks them
 again to serialise; the two layouts are fixed, so numpy writes them in one
 pass and the publisher sends the bytes as they are (``Publisher.publish`` takes
-``bytes``). The output is byte for byte what ``rclpy.serialization
-.serialize_message`` gives for the same message objects (tested).
+``bytes``). The output is what ``rclpy.serialization.serialize_message`` gives
+for the same message objects, byte for byte except the padding, which rclpy
+leaves uninitialised and this writes as zeros (tested).
 
 CDR as ROS 2 sends it (XCDR1, little endian): the 4-byte encapsulation header
 ``00 01 00 00``, then the fields in declaration order, each aligned to its own

@@ -1,7 +1,7 @@
 """ClimbSolution <-> ROS messages, and the ~/plan request and reason formats. Pure functions.
 
-The two topics are written as CDR bytes (``cdr``), the same bytes rclpy would
-serialise from message objects, at array speed.
+The two topics are written as CDR bytes (``cdr``), the bytes rclpy would
+serialise from message objects (but for zeroed padding), at array speed.
 
 ``~/trajectory`` (std_msgs/Float64MultiArray), row-major, data_offset 0::
 
