@@ -9,7 +9,7 @@ import importlib
 
 #: Public name -> the module that defines it.
 _EXPORTS = {'AircraftParameters': 'model', 'PAPER_AIRCRAFT': 'model',
-            'ClimbSolution': 'solver', 'ClimbStatus': 'solver', 'MAX_NODES': 'solver',
+            'ClimbSolution': 'result', 'ClimbStatus': 'result', 'MAX_NODES': 'inputs',
             'solve_climb': 'solver'}
 
 __all__ = sorted(_EXPORTS)

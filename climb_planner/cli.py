@@ -14,9 +14,10 @@ import json
 import math
 import sys
 
+from .inputs import DEFAULTS, REQUIRED_INPUTS
 from .model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
 from .precompile import precompile
-from .solver import DEFAULTS, REQUIRED_INPUTS, solve_climb
+from .solver import solve_climb
 
 EXIT_CONVERGED, EXIT_NOT_CONVERGED, EXIT_INVALID, EXIT_ENVIRONMENT = 0, 1, 2, 3
 

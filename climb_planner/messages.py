@@ -23,9 +23,9 @@ import numpy as np
 from rcl_interfaces.msg import ParameterType
 
 from . import cdr
+from .inputs import check_input, REQUIRED_INPUTS
 from .model import STATE_NAMES
-from .solver import (check_input, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
-                     REQUIRED_INPUTS)
+from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
 
 #: ~/path positions are metres (REP 103); the solver's are feet.
 METRES_PER_FOOT = 0.3048

@@ -37,9 +37,10 @@ from std_msgs.msg import Float64MultiArray
 
 from . import messages
 from .entry import StopSignals
+from .inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 from .precompile import precompile
-from .solver import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES, solve_climb
+from .solver import solve_climb
 
 #: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,

@@ -23,9 +23,11 @@ import time
 import numpy as np
 
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
+from .guess import straight_line_guess
 from .model import PAPER_AIRCRAFT
+from .newton import PASS_KERNELS
 from .schemes import EULER, MARCHES, RK4, SCHEMES
-from .solver import PASS_KERNELS, solve_climb, straight_line_guess
+from .solver import solve_climb
 from .sweep import back_substitute
 
 #: Written in the cache folder once every kernel is in it.

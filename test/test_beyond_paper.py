@@ -134,11 +134,12 @@ def test_warm_start_takes_fewer_iterations():
     near = solve_climb(35000.001, 960.0001, 40.0, initial_guess=cold)
     near_cold = solve_climb(35000.001, 960.0001, 40.0)
     assert again.warm_start and near.warm_start and not cold.warm_start
-    assert again.iterations < cold.iterations
-    # Newton steps in all: the warm start needs no coarse grids.
-    assert near.coarse_iterations == 0 < near_cold.coarse_iterations
+    assert again.iterations <= cold.iterations and near.iterations <= near_cold.iterations
+    # No ladder: the only coarse grid solved is the error estimate's companion, from the plan.
+    assert near.coarse_iterations < near_cold.coarse_iterations
     assert near.iterations + near.coarse_iterations < near_cold.iterations + \
         near_cold.coarse_iterations
+    assert near.error_estimate == pytest.approx(near_cold.error_estimate, rel=1e-3)
     assert abs(near.gamma[0] - near_cold.gamma[0]) <= 1e-10
     # Another grid: mapped onto this one, and close enough to help.
     refined = solve_climb(35000.0, 960.0, 40.0, nodes=20000, initial_guess=cold)

@@ -3,7 +3,7 @@
 import math
 
 from climb_planner import cli, messages, solve_climb
-from climb_planner.solver import ClimbSolution
+from climb_planner.result import ClimbSolution
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from strategies import plan_requests, request_problems

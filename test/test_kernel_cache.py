@@ -19,11 +19,11 @@ needs_numba = pytest.mark.skipif(_jit.numba is None or _jit.numba.config.DISABLE
 NO_COMPILE_AFTER_PRECOMPILE = """
 import dataclasses, json
 import numpy as np
-from climb_planner import model, precompile, schemes, solver, sweep
+from climb_planner import model, newton, precompile, schemes, sweep
 from climb_planner import PAPER_AIRCRAFT, solve_climb
 
 def signatures():
-    return {f'{m.__name__}.{n}': len(k.signatures) for m in (model, schemes, sweep, solver)
+    return {f'{m.__name__}.{n}': len(k.signatures) for m in (model, newton, schemes, sweep)
             for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
 
 precompile.precompile()
@@ -55,15 +55,15 @@ def test_every_request_finds_its_kernels_compiled():
     assert result['after'] == result['before']
     compiled = {name for name, count in result['before'].items() if count}
     assert {'climb_planner.' + name for name in (
-        'solver._newton', 'solver._linearise_euler', 'solver._residual_rk4',
+        'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
         'schemes.march_rk4', 'sweep.back_substitute')} <= compiled
     assert all(count <= 1 for count in result['before'].values()), result['before']
 
 
 @needs_numba
 def test_every_kernel_releases_the_gil():
-    from climb_planner import model, schemes, solver, sweep
-    kernels = [k for m in (model, schemes, solver, sweep) for k in vars(m).values()
+    from climb_planner import model, newton, schemes, sweep
+    kernels = [k for m in (model, newton, schemes, sweep) for k in vars(m).values()
                if hasattr(k, 'targetoptions')]
     assert len(kernels) >= 10
     assert all(k.targetoptions.get('nogil') for k in kernels)

@@ -5,7 +5,11 @@ import os
 import subprocess
 import sys
 
-from climb_planner import ClimbStatus, MAX_NODES, solve_climb
+from climb_planner import ClimbStatus, MAX_NODES, PAPER_AIRCRAFT, solve_climb
+from climb_planner.guess import straight_line_guess
+from climb_planner.inputs import Problem
+from climb_planner.newton import run_newton
+from climb_planner.schemes import SCHEMES
 import numpy as np
 import pytest
 import references
@@ -68,9 +72,12 @@ def test_outputs_have_the_documented_shape():
 
 
 def test_newton_converges_quadratically():
-    """From the straight-line guess (no coarse grids below 800 nodes): r_{k+1} ~ C r_k^2."""
-    solution = solve_climb(*PAPER[:3], nodes=500)
-    history = solution.residual_history
+    """Newton alone from the straight-line guess: r_{k+1} ~ C r_k^2."""
+    problem = Problem(*PAPER[:3], 0.0, 0.0, SCHEMES['euler'], PAPER_AIRCRAFT.kernel_constants(),
+                      1e-10, 1e-10, 50)
+    outcome = run_newton(problem, straight_line_guess(*PAPER, 0.0, 500), np.zeros(1))
+    assert outcome.status is ClimbStatus.CONVERGED
+    history = outcome.history
     assert len(history) >= 4
     # Steps that are above the rounding floor.
     pairs = [(r, r_next) for r, r_next in zip(history, history[1:]) if r_next > 1e-13]

@@ -1,0 +1,81 @@
+"""How far a plan is from the exact climb, and how many steps an accuracy needs.
+
+The scheme's solution on step d is ``u*(t) + c(t) d^p + O(d^(p+1))`` (p = 1 for
+Euler, 4 for RK4). With the plan u_N and a companion u_M on a coarser grid
+(the ladder's finest grid, M ~ N / 8), Richardson's argument gives the plan's
+error at the companion's times: ``u_N - u* ~ (u_M - u_N) / ((N / M)^p - 1)``.
+``error_estimate`` is that, in the residual's relative max-norm (``newton``),
+plus the plan's Newton ``update`` (its distance from the discrete solution).
+Measured against shooting on the ODE (DOP853, rtol 1e-13): within 6% of the
+true error for Euler at 10^3-10^4 steps and RK4 at 32-200 (``test_accuracy``).
+
+``accuracy`` mode solves a pilot grid, predicts from its estimate the steps
+that bring the error to ``accuracy / ACCURACY_AIM`` (error ~ N^-p) and solves
+there, seeded by the pilot (``guess.ladder``); again if the estimate still
+exceeds ``accuracy``.
+"""
+
+import math
+
+import numpy as np
+
+#: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4).
+PILOT_NODES = (1000, 32)
+#: The steps for an accuracy aim at this much less than it.
+ACCURACY_AIM = 1.5
+#: Most grids ``accuracy`` mode solves after the pilot.
+ACCURACY_ROUNDS = 3
+#: Points of the Lagrange interpolation of the plan at the companion's times
+#: when they are not samples of the plan (degree 5: exact to O(d^6)).
+INTERPOLATION_POINTS = 6
+
+
+def at_companion_times(u, nodes):
+    """Return the plan u (4, N + 1) at the times of a grid of ``nodes`` steps, same horizon.
+
+    Samples of u when N is a multiple of ``nodes``; otherwise Lagrange
+    interpolation through the INTERPOLATION_POINTS samples around each time.
+    """
+    big_n = u.shape[1] - 1
+    if big_n % nodes == 0:
+        return u[:, ::big_n // nodes]
+    points = min(INTERPOLATION_POINTS, big_n + 1)
+    position = np.arange(nodes + 1) * (big_n / nodes)
+    left = np.clip(np.floor(position).astype(np.intp) - (points - 1) // 2, 0, big_n + 1 - points)
+    offset = position - left
+    result = np.zeros((u.shape[0], nodes + 1))
+    for i in range(points):
+        weight = np.ones(nodes + 1)
+        for j in range(points):
+            if j != i:
+                weight *= (offset - j) / (i - j)
+        result += weight * u[:, left + i]
+    return result
+
+
+def error_estimate(u, companion, order, update):
+    """Return the estimated relative error of the plan u against the ODE (module docstring).
+
+    Parameters
+    ----------
+    u : ndarray, shape (4, N + 1)
+        The converged plan.
+    companion : (int, ndarray of shape (4, M + 1)) or None
+        A converged coarser grid, M < N; None gives nan.
+    order : int
+        p, the scheme's order.
+    update : float
+        The plan's final Newton update (relative).
+    """
+    if companion is None:
+        return math.nan
+    coarse_nodes, coarse = companion
+    ratio = (u.shape[1] - 1) / coarse_nodes
+    difference = np.abs(at_companion_times(u, coarse_nodes) - coarse).max(axis=1)
+    scale = 1.0 + np.abs(u).max(axis=1)
+    return float((difference / scale).max()) / (ratio ** order - 1.0) + update
+
+
+def nodes_for(accuracy, nodes, estimate, order):
+    """Return the steps that bring ``estimate`` on ``nodes`` steps to accuracy / ACCURACY_AIM."""
+    return math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / order))

@@ -1,0 +1,173 @@
+"""Where Newton starts: the straight line, the ladder of coarser grids, a previous plan.
+
+The ladder solves coarser grids first (``ladder_grids``) and starts each from
+the ones below it: the coarsest from ``straight_line_guess``, the next from it
+interpolated, every further grid from the Richardson extrapolation of the two
+grids below it, which removes the leading O(d^p) error of the scheme: the plan's
+grid then needs one or two Newton iterations. The finest coarse grid is also the
+companion of the plan's error estimate (``accuracy``).
+"""
+
+import math
+
+import numpy as np
+
+from .newton import run_newton
+from .result import ClimbStatus
+from .schemes import ORDERS
+
+#: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
+#: first pivot of the sweep (d V cos gamma) vanishes.
+GUESS_MAX_GAMMA = 1.4
+#: Grid ratio of the ladder, and the fewest steps of a ladder grid below the
+#: companion (the companion itself may have fewer: ``companion_nodes``).
+NESTED_RATIO = 8
+NESTED_MIN_NODES = 100
+#: The companion has nodes // NESTED_RATIO steps when that is at least this
+#: many, otherwise nodes // 2.
+COMPANION_MIN_NODES = 6
+#: A warm start is used when its relative residual is at most this: about what
+#: the ladder's guess reaches (so it saves Newton iterations, not just the ladder).
+WARM_START_RESIDUAL = 1e-8
+
+
+def straight_line_guess(target_altitude, initial_speed, horizon, initial_altitude, initial_x,
+                        nodes):
+    """Straight-line climb at constant speed.
+
+    Returns
+    -------
+    ndarray, shape (4, nodes + 1)
+        h linear from initial_altitude to target_altitude; gamma constant with
+        ``V0 sin(gamma) = (h_f - h0) / t_f`` (clipped to +-GUESS_MAX_GAMMA);
+        V = V0; x advancing at V0 cos(gamma).
+    """
+    s = np.linspace(0.0, 1.0, nodes + 1)
+    climb_sine = (target_altitude - initial_altitude) / (initial_speed * horizon)
+    gamma = math.asin(max(-math.sin(GUESS_MAX_GAMMA), min(math.sin(GUESS_MAX_GAMMA), climb_sine)))
+    u = np.empty((4, nodes + 1))
+    u[0] = initial_altitude + (target_altitude - initial_altitude) * s
+    u[1] = gamma
+    u[2] = initial_speed
+    u[3] = initial_x + initial_speed * math.cos(gamma) * horizon * s
+    return u
+
+
+def companion_nodes(nodes):
+    """Return the steps of the grid the plan's error estimate compares with (>= 1)."""
+    coarse = nodes // NESTED_RATIO
+    return coarse if coarse >= COMPANION_MIN_NODES else max(nodes // 2, 1)
+
+
+def ladder_grids(nodes):
+    """Return the coarse grids below ``nodes``, coarsest first: the companion and below it.
+
+    Below the companion, grids shrink by NESTED_RATIO while they keep at
+    least NESTED_MIN_NODES steps (for 10^4: 156, 1250).
+    """
+    grids = [companion_nodes(nodes)]
+    while grids[0] // NESTED_RATIO >= NESTED_MIN_NODES:
+        grids.insert(0, grids[0] // NESTED_RATIO)
+    return grids
+
+
+def ladder(problem, nodes, solved, contraction):
+    """Solve the coarse grids below ``nodes``; return the guess for ``nodes`` and what was solved.
+
+    Parameters
+    ----------
+    problem : inputs.Problem
+    nodes : int
+    solved : list of (int, ndarray)
+        Converged grids already known (steps, u), coarsest first: they seed the
+        ladder, whose grids at or below the finest of them are skipped.
+    contraction : ndarray, shape (1,)
+        Newton's measured quadratic-convergence constant (``newton``).
+
+    Returns
+    -------
+    (ndarray of shape (4, nodes + 1), list, bool, int)
+        The guess; the converged grids (steps, u), coarsest first; False when a
+        coarse solve failed (the ladder then restarted from the straight line);
+        and the Newton iterations taken.
+    """
+    finest = solved[-1][0] if solved else 0
+    solved = list(solved[-2:])
+    all_converged = True
+    iterations = 0
+    for grid in [g for g in ladder_grids(nodes) if g > finest] + [nodes]:
+        if len(solved) >= 2:
+            u = extrapolate(solved[-2], solved[-1], grid, ORDERS[problem.scheme])
+        elif solved:
+            u = resample(solved[-1][1], grid)
+        else:
+            u = straight_line_guess(problem.target, problem.speed, problem.horizon,
+                                    problem.altitude, problem.x0, grid)
+        if grid == nodes:
+            return u, solved, all_converged, iterations
+        outcome = run_newton(problem, u, contraction)
+        iterations += outcome.iterations
+        if outcome.status is ClimbStatus.CONVERGED:
+            solved = (solved + [(grid, u)])[-2:]
+        else:
+            solved, all_converged = [], False
+
+
+def extrapolate(coarser, coarse, nodes, order):
+    """Richardson-extrapolate two solutions of an order-p scheme to ``nodes`` steps.
+
+    The solution on step d is u*(t) + c(t) d^p + ...; from two grids (nodes
+    n2 < n1) ``u1 + (d^p - d1^p) / (d2^p - d1^p) (u2 - u1)`` cancels the c(t) d^p term.
+
+    Parameters
+    ----------
+    coarser, coarse : (int, ndarray of shape (4, n + 1))
+        The two solutions, with their numbers of steps n2 < n1.
+    nodes : int
+        Steps of the grid to extrapolate to.
+    order : int
+        p, the order of the scheme.
+    """
+    (n2, u2), (n1, u1) = coarser, coarse
+    weight = (nodes ** -order - n1 ** -order) / (n2 ** -order - n1 ** -order)
+    return resample(u1 + weight * (resample(u2, n1) - u1), nodes)
+
+
+def resample(u, nodes):
+    """Linearly interpolate states on a uniform grid onto another uniform grid.
+
+    Parameters
+    ----------
+    u : ndarray, shape (4, M + 1), or a sequence of 4 arrays of shape (M + 1,)
+        States at t_j = j T / M. Only the samples the new grid needs are read,
+        so the cost is O(nodes) whatever M is (a warm start from a 10^6-step
+        plan reads ~2 nodes + 2 samples, not 32 MB).
+    nodes : int
+        N: the result is at t_n = n T / N, same T.
+
+    Returns
+    -------
+    ndarray, shape (4, nodes + 1)
+    """
+    coarse_nodes = len(u[0]) - 1
+    position = np.arange(nodes + 1) * (coarse_nodes / nodes)
+    left = np.minimum(position.astype(np.intp), coarse_nodes - 1)
+    weight = position - left
+    result = np.empty((len(u), nodes + 1))
+    for k, row in enumerate(u):
+        result[k] = row[left] * (1.0 - weight) + row[left + 1] * weight
+    return result
+
+
+def warm_start(problem, previous, nodes):
+    """Map a previous plan onto this problem: same shape in t / t_f, endpoints moved.
+
+    h is shifted by a linear ramp so that h(0) = h0 and h(t_f) = h_f, V and x by
+    constants so that V(0) = V0 and x(0) = x0; gamma is kept.
+    """
+    u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes)
+    s = np.linspace(0.0, 1.0, nodes + 1)
+    u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
+    u[2] += problem.speed - u[2, 0]
+    u[3] += problem.x0 - u[3, 0]
+    return u

@@ -1,0 +1,113 @@
+"""What a solve returns: ``ClimbSolution``, its statuses and their one-line messages."""
+
+from dataclasses import dataclass, field
+from enum import Enum
+import math
+
+import numpy as np
+
+from .model import STATE_NAMES
+
+
+class ClimbStatus(str, Enum):
+    """How a solve ended."""
+
+    CONVERGED = 'converged'
+    MAX_ITERATIONS = 'max_iterations'
+    SINGULAR = 'singular'
+    DIVERGED = 'diverged'
+    STALLED = 'stalled'
+    UNREACHABLE = 'unreachable'
+    INACCURATE = 'inaccurate'
+
+
+MESSAGES = {
+    ClimbStatus.CONVERGED: 'converged in {newton_steps}',
+    ClimbStatus.MAX_ITERATIONS: ('not converged after {newton_steps} '
+                                 '(update {update:.3g}, residual {residual:.3g})'),
+    ClimbStatus.SINGULAR: ('singular sweep at Newton iteration {iterations}, step {step}: '
+                           'the linearised system does not determine the climb'),
+    ClimbStatus.DIVERGED: ('Newton diverged at iteration {iterations}: non-finite state '
+                           'or V <= 0 at step {step}'),
+    ClimbStatus.STALLED: ('Newton stalled at iteration {iterations}: no step along the '
+                          'Newton direction reduces the residual ({residual:.3g})'),
+    ClimbStatus.UNREACHABLE: ('target {target:.0f} ft is not reachable in {horizon:g} s from '
+                              '{speed:g} ft/s; highest reachable ~ {bound:.0f} ft '
+                              '(gamma(0) = {gamma0:.4f} rad)'),
+    ClimbStatus.INACCURATE: ('converged on {nodes} steps, but the error estimate '
+                             '{error_estimate:.3g} does not meet accuracy {accuracy:g}'),
+}
+
+
+def newton_steps(count):
+    """Return '1 Newton iteration' or 'N Newton iterations'."""
+    return f'{count} Newton iteration' + ('' if count == 1 else 's')
+
+
+@dataclass(frozen=True, eq=False)
+class ClimbSolution:
+    """Result of ``solve_climb``.
+
+    Attributes
+    ----------
+    t, h, gamma, V, x : ndarray, shape (nodes + 1,)
+        Time [s], altitude [ft], flight-path angle [rad], speed [ft/s] and
+        horizontal position [ft]. When ``converged`` is False they hold the
+        last Newton iterate, for diagnosis only.
+    converged : bool
+    status : ClimbStatus
+    message : str
+        One line saying how the solve ended.
+    iterations : int
+        Newton iterations on the plan's grid.
+    coarse_iterations : int
+        Newton iterations on the coarser grids behind the initial guess and
+        the error estimate.
+    residual, update : float
+        Final relative residual, and the Newton update (relative; see
+        ``newton``): the size of the last one, or, when the solve stopped on
+        Newton's quadratic convergence, the predicted size of the next one.
+    error_estimate : float
+        Estimated error of the plan against the exact solution of the ODE,
+        relative max-norm: ``max_k max_n |u_k(n) - u_k(t_n)| / (1 + max_n
+        |u_k(n)|)`` (Richardson, see ``accuracy``); nan when no companion grid
+        converged (or the plan did not).
+    residual_history : tuple of float
+        Relative residual of the initial guess and of every accepted iterate.
+    solve_time_s : float
+        Wall time of ``solve_climb`` [s].
+    scheme : str
+        'euler' or 'rk4'.
+    warm_start : bool
+        Whether Newton started from the caller's ``initial_guess``.
+    highest_reachable : float or None
+        When the solve failed: the highest h(t_f) [ft] any gamma(0) reaches.
+    """
+
+    t: np.ndarray
+    h: np.ndarray
+    gamma: np.ndarray
+    V: np.ndarray
+    x: np.ndarray
+    converged: bool
+    status: ClimbStatus
+    message: str
+    iterations: int
+    residual: float
+    update: float
+    residual_history: tuple = field(default=())
+    solve_time_s: float = 0.0
+    scheme: str = 'euler'
+    warm_start: bool = False
+    coarse_iterations: int = 0
+    highest_reachable: float = None
+    error_estimate: float = math.nan
+
+    @property
+    def nodes(self):
+        """Return the number of time steps N (the arrays have N + 1 samples)."""
+        return len(self.t) - 1
+
+    def state(self, index):
+        """Return ``{'h', 'gamma', 'V', 'x'}`` at sample ``index`` (-1: final)."""
+        return {name: float(getattr(self, name)[index]) for name in STATE_NAMES}
