@@ -31,6 +31,8 @@ PROBLEM_OPTIONS = (
     ('--initial-altitude', float, 'h(0) [ft]'),
     ('--initial-x', float, 'x(0) [ft]'),
     ('--nodes', int, 'time steps N, 2 ... 1000000'),
+    ('--accuracy', float, 'largest error against the exact climb (relative max-norm, as the '
+     'error estimate), 0 <= accuracy < 1: the steps are chosen to meet it; 0 uses --nodes'),
     ('--tolerance', float, 'relative Newton update bound, > 0'),
     ('--residual-tolerance', float, 'relative residual bound, > 0'),
     ('--max-iterations', int, 'Newton iterations allowed, 1 ... 1000'),
@@ -153,6 +155,7 @@ def summary(solution):
         'iterations': solution.iterations,
         'residual': _finite(solution.residual),
         'update': _finite(solution.update),
+        'error_estimate': _finite(solution.error_estimate),
         'solve_time_s': solution.solve_time_s,
         'nodes': solution.nodes,
         'scheme': solution.scheme,
@@ -167,7 +170,7 @@ def refusal_summary(error, inputs):
     """Return the summary of a plan the node answered as failed (``client.CallError``)."""
     return {'converged': False, 'status': error.status, 'message': error.message,
             'highest_reachable': None, 'iterations': None, 'residual': None, 'update': None,
-            'solve_time_s': None, 'nodes': inputs.get('nodes'), 'scheme': inputs.get('scheme'),
+            'error_estimate': None, 'solve_time_s': None, 'nodes': inputs.get('nodes'), 'scheme': inputs.get('scheme'),
             'horizon': inputs.get('horizon'), 'initial': None, 'final': None, 'units': UNITS}
 
 
@@ -176,11 +179,12 @@ def describe(summary_):
     head = f"{summary_['status']}: {summary_['message']}"
     details = [f"scheme {summary_['scheme'] or '(node default)'}",
                f"N = {summary_['nodes'] if summary_['nodes'] is not None else '(node default)'}"]
+    if summary_['solve_time_s'] is not None:
+        details.insert(0, f"solve {summary_['solve_time_s'] * 1e3:.2f} ms")
+    if summary_['error_estimate'] is not None:
+        details.insert(0, f"error estimate {summary_['error_estimate']:.2e}")
     if summary_['residual'] is not None:
         details.insert(0, f"residual {summary_['residual']:.2e}")
-    if summary_['solve_time_s'] is not None:
-        details.insert(1 if summary_['residual'] is not None else 0,
-                       f"solve {summary_['solve_time_s'] * 1e3:.2f} ms")
     lines = [f"{head} ({', '.join(details)})"]
     if not summary_['converged']:
         if summary_['highest_reachable'] is not None:

@@ -41,6 +41,7 @@ REQUEST_FIELDS = {
     'initial_altitude': 'double',    # ft
     'initial_x': 'double',           # ft
     'nodes': 'integer',
+    'accuracy': 'double',            # relative error bound; 0: use nodes
     'tolerance': 'double',
     'residual_tolerance': 'double',
     'max_iterations': 'integer',
@@ -219,7 +220,8 @@ def plan_reason(plan_number, stamp, solution):
     final = solution.state(-1)
     return (f'converged plan={plan_number} stamp={stamp_text(stamp)} '
             f'iterations={solution.iterations} residual={solution.residual:.3e} '
-            f'update={solution.update:.3e} solve_time_s={solution.solve_time_s:.6f} '
+            f'update={solution.update:.3e} error_estimate={solution.error_estimate:.3e} '
+            f'solve_time_s={solution.solve_time_s:.6f} '
             f'nodes={solution.nodes} scheme={solution.scheme} '
             f'warm_start={"yes" if solution.warm_start else "no"} '
             f'coarse_iterations={solution.coarse_iterations}; '
@@ -249,7 +251,8 @@ def solution_from_messages(reason, trajectory):
         message=MESSAGES[ClimbStatus.CONVERGED].format(
             newton_steps=newton_steps(int(fields['iterations']))),
         iterations=int(fields['iterations']), residual=float(fields['residual']),
-        update=float(fields['update']), solve_time_s=float(fields['solve_time_s']),
+        update=float(fields['update']), error_estimate=float(fields['error_estimate']),
+        solve_time_s=float(fields['solve_time_s']),
         scheme=fields['scheme'], warm_start=fields['warm_start'] == 'yes',
         coarse_iterations=int(fields['coarse_iterations']), **arrays)
 
@@ -311,6 +314,8 @@ class PlannerHealth:
         if solution is not None:
             self.last.update({'status': solution.status.value,
                               'iterations': str(solution.iterations),
+                              'steps used': str(solution.nodes),
+                              'error_estimate': f'{solution.error_estimate:.3e}',
                               'solve_time [s]': f'{solution.solve_time_s:.6f}',
                               'gamma(0) [rad]': repr(float(solution.gamma[0]))})
 

@@ -57,8 +57,12 @@ REQUESTS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPol
 _SOLVER_SETTINGS = {
     'nodes': ('time steps N of a plan (the trajectory has N + 1 samples)',
               {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES, step=1)]}),
-    'tolerance': ('largest Newton update, in max-norm relative to 1 + max|state|, at which a '
-                  'plan has converged (together with residual_tolerance); > 0', {}),
+    'accuracy': ('0: plan on nodes steps; otherwise the largest error against the exact climb '
+                 'a plan may have (max-norm relative to 1 + max|state|, as error_estimate): '
+                 'the planner chooses the steps; 0 <= accuracy < 1', {}),
+    'tolerance': ("largest distance of a plan from the discrete problem's solution (the Newton "
+                  'update), in max-norm relative to 1 + max|state|, at which it has converged '
+                  '(together with residual_tolerance); > 0', {}),
     'residual_tolerance': ('largest discrete residual u(n+1) - Phi(u(n)), in max-norm relative '
                            'to 1 + max|state|, at which a plan has converged (together with '
                            'tolerance); > 0', {}),

@@ -2,7 +2,8 @@
 # Use: ros2 run climb_planner climb_planner_node --ros-args --params-file <this file>
 /**:
   ros__parameters:
-    nodes: 10000                 # steps N per plan (2 .. 1000000)
+    nodes: 10000                 # time steps N per plan (2 .. 1000000)
+    accuracy: 0.0                # largest relative error vs the exact climb; 0: use nodes
     tolerance: 1.0e-10           # relative Newton update bound (> 0)
     residual_tolerance: 1.0e-10  # relative discrete residual bound (> 0)
     max_iterations: 50           # Newton steps per plan (1 .. 1000)

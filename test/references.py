@@ -110,6 +110,30 @@ def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0):
     return gamma0, final(gamma0)
 
 
+def continuous_trajectory(target, v0, horizon, h0=0.0, x0=0.0):
+    """The exact climb of the ODE, as a function of t: shooting with DOP853 at rtol 1e-13.
+
+    ``continuous_shooting``'s gamma(0), refined by brentq at the tighter
+    tolerance; returns the dense output (callable: t -> array of shape (4, len(t))).
+    """
+    def trajectory(g0, dense=False):
+        return integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon),
+                                   [h0, g0, v0, x0], method='DOP853', rtol=1e-13, atol=1e-12,
+                                   dense_output=dense)
+
+    gamma0, _ = continuous_shooting(target, v0, horizon, h0, x0)
+    gamma0 = optimize.brentq(lambda g0: trajectory(g0).y[0, -1] - target, gamma0 - 1e-6,
+                             gamma0 + 1e-6, xtol=1e-15)
+    return trajectory(gamma0, dense=True).sol
+
+
+def true_error(solution, exact):
+    """The plan's error against ``exact`` (continuous_trajectory), in error_estimate's norm."""
+    u = np.array([solution.h, solution.gamma, solution.V, solution.x])
+    scale = 1.0 + np.max(np.abs(u), axis=1)
+    return float(np.max(np.max(np.abs(u - exact(solution.t)), axis=1) / scale))
+
+
 def assemble(a, g, h0, v0, x0, hf):
     """Assemble the linear two-point system as one sparse matrix over all unknowns.
 

@@ -1,0 +1,88 @@
+"""error_estimate and accuracy= against the exact climb of the ODE (shooting, DOP853 rtol 1e-13)."""
+
+import math
+
+from climb_planner import guess, MAX_NODES, solve_climb
+from climb_planner.accuracy import PILOT_NODES
+from climb_planner.schemes import SCHEMES
+import pytest
+import references
+
+# (target_altitude [ft], initial_speed [ft/s], horizon [s], initial_altitude [ft])
+CASES = [(35000.0, 960.0, 40.0, 0.0), (20000.0, 800.0, 60.0, 0.0), (25000.0, 1000.0, 30.0, 0.0),
+         (5000.0, 800.0, 40.0, 20000.0)]
+
+
+@pytest.fixture(scope='module')
+def exact():
+    """The exact climb of every case, by case."""
+    return {case: references.continuous_trajectory(*case[:3], h0=case[3]) for case in CASES}
+
+
+def plan(case, **options):
+    target, speed, horizon, altitude = case
+    solution = solve_climb(target, speed, horizon, initial_altitude=altitude, **options)
+    assert solution.converged, solution.message
+    return solution
+
+
+@pytest.mark.parametrize('scheme, nodes', [('euler', 777), ('euler', 2000), ('euler', 10000),
+                                           ('euler', 100001), ('rk4', 40), ('rk4', 123),
+                                           ('rk4', 200)])
+def test_error_estimate_is_within_a_factor_of_two_of_the_true_error(exact, scheme, nodes):
+    for case in CASES:
+        solution = plan(case, nodes=nodes, scheme=scheme)
+        error = references.true_error(solution, exact[case])
+        assert error / 2 <= solution.error_estimate <= 2 * error, (case, error)
+
+
+def test_a_warm_start_estimates_its_error_too(exact):
+    cold = plan(CASES[0])
+    near = plan((35000.5, 960.0, 40.0, 0.0), initial_guess=cold)
+    assert near.warm_start
+    error = references.true_error(near, references.continuous_trajectory(35000.5, 960.0, 40.0))
+    assert error / 2 <= near.error_estimate <= 2 * error
+
+
+@pytest.mark.parametrize('scheme, accuracy', [('euler', 1e-6), ('euler', 1e-4), ('rk4', 1e-9),
+                                              ('rk4', 1e-6)])
+def test_accuracy_is_met_with_steps_it_needs(exact, scheme, accuracy):
+    for case in CASES:
+        solution = plan(case, accuracy=accuracy, scheme=scheme, nodes=3)
+        error = references.true_error(solution, exact[case])
+        assert error <= accuracy and solution.error_estimate <= accuracy, (case, error)
+        # Not wasteful: the error is not far below what was asked (error ~ N^-p),
+        # unless the pilot grid (the fewest steps accuracy mode uses) already meets it.
+        pilot = PILOT_NODES[SCHEMES[scheme]]
+        assert error >= accuracy / 4 or solution.nodes == pilot, (case, error, solution.nodes)
+        assert solution.nodes == len(solution.t) - 1 != 3
+
+
+def test_euler_beyond_max_nodes_says_so_and_names_rk4():
+    with pytest.raises(ValueError, match=r'^accuracy 1e-09 needs about [0-9.e+]+ Euler steps, '
+                                         rf'more than MAX_NODES = {MAX_NODES}; scheme rk4'):
+        solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9)
+    assert solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk4').converged
+
+
+@pytest.mark.parametrize('value, rule', [(-1e-6, r'accuracy must be 0 \(use nodes\) or in \(0, 1\)'),
+                                         (1.0, r'accuracy must be 0 \(use nodes\) or in \(0, 1\)'),
+                                         (math.nan, 'accuracy must be finite'),
+                                         ('1e-6', 'accuracy must be a real number')])
+def test_invalid_accuracy_names_the_rule(value, rule):
+    with pytest.raises(ValueError, match=rule):
+        solve_climb(35000.0, 960.0, 40.0, accuracy=value)
+
+
+def test_accuracy_zero_means_nodes():
+    solution = solve_climb(35000.0, 960.0, 40.0, nodes=777, accuracy=0.0)
+    assert solution.nodes == 777 and solution.error_estimate > 0
+
+
+def test_paper_case_takes_one_newton_iteration_on_its_grid(monkeypatch):
+    """The ladder's Richardson guess leaves one iteration; wrong weights leave more."""
+    solution = solve_climb(35000.0, 960.0, 40.0)
+    assert solution.iterations == 1 and solution.residual_history[0] <= 1e-7
+    # The assertion above is what a regression of the weights breaks:
+    monkeypatch.setattr(guess, 'ORDERS', {code: order + 1 for code, order in guess.ORDERS.items()})
+    assert solve_climb(35000.0, 960.0, 40.0).iterations == 2
