@@ -170,7 +170,8 @@ def refusal_summary(error, inputs):
     """Return the summary of a plan the node answered as failed (``client.CallError``)."""
     return {'converged': False, 'status': error.status, 'message': error.message,
             'highest_reachable': None, 'iterations': None, 'residual': None, 'update': None,
-            'error_estimate': None, 'solve_time_s': None, 'nodes': inputs.get('nodes'), 'scheme': inputs.get('scheme'),
+            'error_estimate': None, 'solve_time_s': None, 'nodes': inputs.get('nodes'),
+            'scheme': inputs.get('scheme'),
             'horizon': inputs.get('horizon'), 'initial': None, 'final': None, 'units': UNITS}
 
 

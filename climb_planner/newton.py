@@ -222,7 +222,7 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
     iterations = 0
     count = 0
     while True:
-        predicted = contraction[0] * update * update if iterations > 0 else math.inf
+        predicted = contraction[0] * update * update if contraction[0] > 0.0 else math.inf
         if step_length == 1.0 and (update <= tolerance
                                    or QUADRATIC_SAFETY * predicted <= tolerance):
             # Only the residual can still be missing: check it alone first (no

@@ -111,7 +111,7 @@ def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0):
 
 
 def continuous_trajectory(target, v0, horizon, h0=0.0, x0=0.0):
-    """The exact climb of the ODE, as a function of t: shooting with DOP853 at rtol 1e-13.
+    """Return the exact climb of the ODE as a function of t (DOP853 shooting, rtol 1e-13).
 
     ``continuous_shooting``'s gamma(0), refined by brentq at the tighter
     tolerance; returns the dense output (callable: t -> array of shape (4, len(t))).
@@ -128,7 +128,7 @@ def continuous_trajectory(target, v0, horizon, h0=0.0, x0=0.0):
 
 
 def true_error(solution, exact):
-    """The plan's error against ``exact`` (continuous_trajectory), in error_estimate's norm."""
+    """Return the plan's error against ``exact`` (continuous_trajectory), as error_estimate's."""
     u = np.array([solution.h, solution.gamma, solution.V, solution.x])
     scale = 1.0 + np.max(np.abs(u), axis=1)
     return float(np.max(np.max(np.abs(u - exact(solution.t)), axis=1) / scale))

@@ -51,6 +51,7 @@ def _good_value(name):
         'horizon': st.floats(-1.0, 150.0),
         'initial_altitude': st.floats(-1000.0, 40000.0),
         'initial_x': st.floats(-1e5, 1e5),
+        'accuracy': st.sampled_from([0.0, 1e-3, 1e-4, -1e-6, 1.0, float('nan')]),
         'tolerance': st.sampled_from([1e-10, 1e-6, 0.0, -1e-9, float('nan')]),
         'residual_tolerance': st.sampled_from([1e-10, 1e-8, 0.0, float('inf')]),
     }

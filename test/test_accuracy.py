@@ -1,4 +1,4 @@
-"""error_estimate and accuracy= against the exact climb of the ODE (shooting, DOP853 rtol 1e-13)."""
+"""error_estimate and accuracy= against the exact climb (DOP853 shooting, rtol 1e-13)."""
 
 import math
 
@@ -15,7 +15,7 @@ CASES = [(35000.0, 960.0, 40.0, 0.0), (20000.0, 800.0, 60.0, 0.0), (25000.0, 100
 
 @pytest.fixture(scope='module')
 def exact():
-    """The exact climb of every case, by case."""
+    """Return the exact climb of every case, by case."""
     return {case: references.continuous_trajectory(*case[:3], h0=case[3]) for case in CASES}
 
 
@@ -65,8 +65,10 @@ def test_euler_beyond_max_nodes_says_so_and_names_rk4():
     assert solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk4').converged
 
 
-@pytest.mark.parametrize('value, rule', [(-1e-6, r'accuracy must be 0 \(use nodes\) or in \(0, 1\)'),
-                                         (1.0, r'accuracy must be 0 \(use nodes\) or in \(0, 1\)'),
+RANGE_RULE = r'accuracy must be 0 \(use nodes\) or in \(0, 1\)'
+
+
+@pytest.mark.parametrize('value, rule', [(-1e-6, RANGE_RULE), (1.0, RANGE_RULE),
                                          (math.nan, 'accuracy must be finite'),
                                          ('1e-6', 'accuracy must be a real number')])
 def test_invalid_accuracy_names_the_rule(value, rule):
