@@ -97,8 +97,8 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
         needed = accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate, order)
         if needed > MAX_NODES:
             raise ValueError(
-                f'accuracy {accuracy:g} needs about {needed:.3g} '
-                f'{"Euler" if order == 1 else "RK4"} steps, more than MAX_NODES = {MAX_NODES}'
+                f'accuracy must be met within MAX_NODES = {MAX_NODES} steps: {accuracy:g} needs '
+                f'about {needed:.3g} {"Euler" if order == 1 else "RK4"} steps'
                 + ('; scheme rk4 meets it with far fewer' if order == 1 else
                    '; ask for less accuracy'))
         before += plan.outcome.iterations + plan.coarse_iterations

@@ -125,7 +125,7 @@ def request_problems(parameters):
             v = {T.PARAMETER_DOUBLE: value.double_value,
                  T.PARAMETER_INTEGER: value.integer_value}.get(value.type)
             ok = v is not None and abs(float(v)) != float('inf') and v == v and (
-                name not in positive or v > 0)
+                name not in positive or v > 0) and (name != 'accuracy' or 0 <= v < 1)
         if not ok:
             problems.append(name)
     for name in ('target_altitude', 'initial_speed', 'horizon'):

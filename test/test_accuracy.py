@@ -59,8 +59,9 @@ def test_accuracy_is_met_with_steps_it_needs(exact, scheme, accuracy):
 
 
 def test_euler_beyond_max_nodes_says_so_and_names_rk4():
-    with pytest.raises(ValueError, match=r'^accuracy 1e-09 needs about [0-9.e+]+ Euler steps, '
-                                         rf'more than MAX_NODES = {MAX_NODES}; scheme rk4'):
+    with pytest.raises(ValueError, match=rf'^accuracy must be met within MAX_NODES = {MAX_NODES} '
+                                         r'steps: 1e-09 needs about [0-9.e+]+ Euler steps; '
+                                         'scheme rk4 meets it'):
         solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9)
     assert solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk4').converged
 

@@ -33,6 +33,7 @@ def test_request_parsing_never_fails_silently(parameters):
     'target_altitude': NUMBERS, 'initial_speed': NUMBERS, 'horizon': NUMBERS,
     'initial_altitude': NUMBERS, 'initial_x': NUMBERS,
     'nodes': st.one_of(st.integers(-3, 400), st.sampled_from([10 ** 7, 2 ** 70]), NUMBERS),
+    'accuracy': st.one_of(st.sampled_from([0.0, 1e-3, 1e-5, 1e-9, 1.0, -1e-6]), NUMBERS),
     'tolerance': NUMBERS, 'residual_tolerance': NUMBERS,
     'max_iterations': st.one_of(st.integers(-2, 30), NUMBERS),
     'scheme': st.one_of(st.sampled_from(['euler', 'rk4']), NUMBERS)}))
