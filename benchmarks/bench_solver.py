@@ -1,14 +1,20 @@
 """Benchmark the sweep-based Newton solver against generic baselines, in one process.
 
 Prints, for the paper case (h_f = 35000 ft, V0 = 960 ft/s, t_f = 40 s, N = 10000):
-the median wall time of ``solve_climb`` after warm-up; the same Newton with
-``scipy.linalg.solve_banded`` linear steps (same discretisation, guess and
-stopping rule); ``scipy.integrate.solve_bvp`` on the continuous problem
-(tol 1e-8, for context); then N = 10^3 .. 10^6 with peak extra memory. Then RK4
-on 200 nodes against solve_bvp, its error (against shooting with solve_ivp, rtol
-1e-12) and observed order, hard and unreachable targets, and the cold start
-(import + ``precompile()``, every kernel ready) of a fresh process with an empty
-kernel cache (compiles) and of a second one (loads the cache).
+the median wall time of ``solve_climb`` after warm-up and the kernel floor (the
+passes the fine grid cannot avoid: one linearising pass, one back-substitution,
+one residual-only pass); the same Newton with ``scipy.linalg.solve_banded``
+linear steps from the straight line (goal: ours >= 30x faster) and from our
+guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
+context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9``
+(RK4) against solve_bvp (goal >= 20x) and against CasADi's fastest way to
+|gamma(0) error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its
+Newton rootfinder; timed interleaved with ours; goal: ours >= 2x faster;
+``pip install -r benchmarks/requirements.txt``), with the true errors (shooting
+with DOP853, rtol 1e-13); RK4 on 200 steps, its error and observed order; hard
+and unreachable targets; and the cold start (import + ``precompile()``, every
+kernel ready) of a fresh process with an empty kernel cache (compiles) and of a
+second one (loads the cache).
 
 Run: python benchmarks/bench_solver.py [--repeat 30]
 """
@@ -66,6 +72,128 @@ def bvp_paper_case():
     return result
 
 
+def kernel_floor(plan, repeat):
+    """Median time [s] of the passes over the plan's grid no solve can avoid (see module doc)."""
+    from climb_planner.newton import PASS_KERNELS
+    from climb_planner.sweep import back_substitute
+    u = np.array([plan.h, plan.gamma, plan.V, plan.x])
+    nodes = plan.nodes
+    constants = plan_constants()
+    m, z, scratch = np.empty((nodes + 1, 4)), np.empty((nodes + 1, 4)), np.empty_like(u)
+    per_state = [np.empty(4) for _ in range(3)]
+
+    def linearise():
+        PASS_KERNELS[0, True](u, 40.0 / nodes, constants, 0.0, 960.0, 0.0, m, z, *per_state[:2])
+
+    def back():
+        back_substitute(m, z, 0.0, 960.0, 0.0, 35000.0, scratch, per_state[2])
+
+    def residual():
+        PASS_KERNELS[0, False](u, 40.0 / nodes, constants, 0.0, 960.0, 0.0, m, z,
+                               *per_state[:2])
+    linearise()
+    return sum(median_time(step, repeat) for step in (linearise, back, residual))
+
+
+def plan_constants():
+    """The paper aircraft's kernel constants."""
+    from climb_planner.model import PAPER_AIRCRAFT
+    return PAPER_AIRCRAFT.kernel_constants()
+
+
+def casadi_collocation(degree=4, intervals=2):
+    """Build CasADi's Legendre collocation of the paper case with its Newton rootfinder.
+
+    Unknowns: gamma(0), the states at the collocation points of every
+    interval and at the interval boundaries; equations: collocation, continuity
+    and h(t_f) = h_f (``references.paper_rhs``, evaluated on CasADi symbols).
+    Returns a function that solves from the straight-line guess and returns gamma(0).
+    """
+    import casadi
+    try:
+        casadi.GlobalOptions.setNumpyMode(-1)
+    except AttributeError:
+        pass
+    tau = [0.0] + list(casadi.collocation_points(degree, 'legendre'))
+    slope = np.zeros((degree + 1, degree + 1))     # slope[r, j]: basis r's derivative at tau_j
+    end = np.zeros(degree + 1)
+    for r in range(degree + 1):
+        basis = np.poly1d([1.0])
+        for q in range(degree + 1):
+            if q != r:
+                basis *= np.poly1d([1.0, -tau[q]]) / (tau[r] - tau[q])
+        end[r] = basis(1.0)
+        slope[r] = np.polyder(basis)(tau)
+    step = 40.0 / intervals
+    gamma0 = casadi.SX.sym('gamma0')
+    unknowns, equations, guess = [gamma0], [], [1.14]
+    start = casadi.vertcat(0.0, gamma0, 960.0, 0.0)
+    for i in range(intervals):
+        points = [casadi.SX.sym(f'u_{i}_{j}', 4) for j in range(degree)]
+        unknowns += points
+        states = [start] + points
+        for j in range(1, degree + 1):
+            t = (i + tau[j]) * step
+            guess += [35000.0 * t / 40.0, 1.14, 960.0, 400.0 * t]
+            derivative = sum(slope[r, j] * states[r] for r in range(degree + 1))
+            f = casadi.vertcat(*references.paper_rhs(states[j][0], states[j][1], states[j][2]))
+            equations.append(derivative - step * f)
+        final = sum(end[r] * states[r] for r in range(degree + 1))
+        if i < intervals - 1:
+            start = casadi.SX.sym(f'u_{i + 1}', 4)
+            unknowns.append(start)
+            t = (i + 1) * step
+            guess += [35000.0 * t / 40.0, 1.14, 960.0, 400.0 * t]
+            equations.append(start - final)
+        else:
+            equations.append(final[0] - 35000.0)
+    # abstol on max |g| (ft, rad, ft/s units): the default 1e-12 is below the rounding of h.
+    rootfinder = casadi.rootfinder('collocation', 'newton',
+                                   {'x': casadi.vertcat(*unknowns),
+                                    'g': casadi.vertcat(*equations)}, {'abstol': 1e-7})
+    guess = np.array(guess)
+    return lambda: float(rootfinder(guess, [])[0])
+
+
+def interleaved(functions, repeat):
+    """Median times [s] of several functions timed in turn, call after call (same load)."""
+    times = [[] for _ in functions]
+    for function in functions:
+        function()
+    for _ in range(repeat):
+        for index, function in enumerate(functions):
+            started = time.perf_counter()
+            function()
+            times[index].append(time.perf_counter() - started)
+    return [statistics.median(t) for t in times]
+
+
+def accuracy_comparisons(repeat, bvp):
+    """accuracy=1e-9 (RK4) on the paper case against solve_bvp and CasADi; true errors."""
+    from climb_planner import solve_climb
+    exact = references.continuous_trajectory(35000.0, 960.0, 40.0)
+    gamma_exact = float(exact(0.0)[1])
+    plan = solve_climb(**PAPER, accuracy=1e-9, scheme='rk4')
+    ours = median_time(lambda: solve_climb(**PAPER, accuracy=1e-9, scheme='rk4'), repeat * 10)
+    print("accuracy=1e-9, scheme='rk4' (paper case)")
+    print(f'  climb_planner {ours * 1e6:8.1f} us  ({plan.nodes} steps; error estimate '
+          f'{plan.error_estimate:.2e}, true error {references.true_error(plan, exact):.2e}, '
+          f'|gamma(0) error| {abs(plan.gamma[0] - gamma_exact):.1e} rad)')
+    result = bvp_paper_case()
+    print(f'  scipy solve_bvp (tol 1e-8) {bvp * 1e3:.2f} ms: ratio {bvp / ours:.1f}x (goal >= 20x)'
+          f'; its |gamma(0) error| {abs(result.sol(0.0)[1] - gamma_exact):.1e} rad')
+    try:
+        collocation = casadi_collocation()
+    except ImportError:
+        print('  casadi: not installed (pip install -r benchmarks/requirements.txt)')
+        return
+    ours_again, theirs = interleaved(
+        [lambda: solve_climb(**PAPER, accuracy=1e-9, scheme='rk4'), collocation], repeat * 10)
+    print(f'  CasADi Legendre d=4 x 2 intervals + Newton rootfinder, interleaved with ours: '
+          f'{theirs * 1e6:.1f} us vs {ours_again * 1e6:.1f} us: ours {theirs / ours_again:.2f}x '
+          f'faster (goal >= 2x); its |gamma(0) error| {abs(collocation() - gamma_exact):.1e} rad')
+
+
 def cold_start_seconds():
     """Import + every kernel ready, in two fresh processes sharing a new, empty kernel cache."""
     with tempfile.TemporaryDirectory() as cache:
@@ -84,19 +212,21 @@ def main():
     args = parser.parse_args()
 
     from climb_planner import solve_climb
+    from climb_planner.guess import ladder, straight_line_guess
+    from climb_planner.inputs import Problem
     from climb_planner.model import PAPER_AIRCRAFT
-    from climb_planner.solver import _Problem, _starting_iterate, straight_line_guess
     first = solve_climb(**PAPER)
     assert first.converged, first.message
 
     ours = median_time(lambda: solve_climb(**PAPER), args.repeat)
+    floor = kernel_floor(first, args.repeat)
     guess = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 10000)
     banded_u, banded_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)
     banded = median_time(lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess),
                          max(5, args.repeat // 5))
-    problem = _Problem(35000.0, 960.0, 40.0, 0.0, 0.0, 0, PAPER_AIRCRAFT.kernel_constants(),
-                       1e-10, 1e-10, 50)
-    nested, _, _ = _starting_iterate(problem, 10000)
+    problem = Problem(35000.0, 960.0, 40.0, 0.0, 0.0, 0, PAPER_AIRCRAFT.kernel_constants(),
+                      1e-10, 1e-10, 50)
+    nested = ladder(problem, 10000, [], np.zeros(1))[0]
     _, nested_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, nested)
     banded_nested = median_time(
         lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, nested),
@@ -104,7 +234,10 @@ def main():
     bvp = median_time(bvp_paper_case, args.repeat)
     print('paper case (N = 10000), median of repeated solves after warm-up')
     print(f'  climb_planner sweep + Newton      {ours * 1e3:8.2f} ms  '
-          f'({first.iterations} Newton steps after a nested guess)')
+          f'({first.iterations} Newton iteration(s) after the ladder\'s guess)')
+    print(f'  kernel floor (fine-grid passes)   {floor * 1e3:8.2f} ms  '
+          f'(1 linearising pass + back-substitution + 1 residual pass; total / floor '
+          f'{ours / floor:.2f})')
     print(f'  Newton + scipy solve_banded       {banded * 1e3:8.2f} ms  '
           f'({banded_iterations} Newton steps from the straight line)  '
           f'ratio {banded / ours:6.1f}x')
@@ -125,6 +258,8 @@ def main():
         tracemalloc.stop()
         print(f'  N = {nodes:8d}  {seconds * 1e3:9.2f} ms  {seconds / nodes * 1e9:6.1f} ns/node'
               f'  peak {peak / 2 ** 20:7.1f} MiB')
+
+    accuracy_comparisons(args.repeat, bvp)
 
     gamma_true, _ = references.continuous_shooting(35000.0, 960.0, 40.0)
     rk4 = median_time(lambda: solve_climb(**PAPER, nodes=200, scheme='rk4'), args.repeat)

@@ -82,6 +82,9 @@ class ClimbSolution:
         Whether Newton started from the caller's ``initial_guess``.
     highest_reachable : float or None
         When the solve failed: the highest h(t_f) [ft] any gamma(0) reaches.
+    contraction : float
+        Newton's quadratic-convergence constant c as measured by this solve
+        (``newton``; 0: not measured). A warm start from this plan starts with it.
     """
 
     t: np.ndarray
@@ -102,6 +105,7 @@ class ClimbSolution:
     coarse_iterations: int = 0
     highest_reachable: float = None
     error_estimate: float = math.nan
+    contraction: float = 0.0
 
     @property
     def nodes(self):

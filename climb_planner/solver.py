@@ -44,6 +44,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction):
     warm = False
     outcome = None
     if initial_guess is not None:
+        contraction[0] = max(contraction[0], initial_guess.contraction)
         u = warm_start(problem, initial_guess, nodes)
         if relative_residual(problem, u) <= WARM_START_RESIDUAL:
             outcome = run_newton(problem, u, contraction)
@@ -65,9 +66,11 @@ def _plan(problem, nodes, initial_guess, solved, contraction):
                               math.inf, math.inf, outcome.history if outcome else (), -1)
         return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan)
     companion = solved[-1] if solved else None
-    if companion is None:
-        # A warm start, or a ladder that failed: solve the companion from the plan.
-        coarse = companion_nodes(nodes)
+    # A warm start, or a ladder that failed: solve the companion from the plan (on half the
+    # steps if N / 8 fails too).
+    for coarse in sorted({companion_nodes(nodes), max(nodes // 2, 1)}):
+        if companion is not None:
+            break
         u_coarse = resample(u, coarse)
         extra = run_newton(problem, u_coarse, contraction)
         coarse_iterations += extra.iterations
@@ -211,6 +214,6 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         residual_history=history, solve_time_s=time.perf_counter() - started,
         scheme=scheme, warm_start=plan.warm,
         coarse_iterations=before + plan.coarse_iterations,
-        highest_reachable=None if bound is None else bound[0],
+        highest_reachable=None if bound is None else bound[0], contraction=float(contraction[0]),
         error_estimate=(plan.error_estimate if status in (ClimbStatus.CONVERGED,
                                                           ClimbStatus.INACCURATE) else math.nan))

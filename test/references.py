@@ -237,6 +237,32 @@ def euler_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
     return -result.fun, result.x
 
 
+def rk4_final_altitude(gamma0, h0, v0, x0, horizon, nodes):
+    """March the classical Runge-Kutta recursion of the paper's ODE; return h(t_f) (-inf if V <= 0)."""
+    d = horizon / nodes
+    u = np.array([h0, gamma0, v0, x0], dtype=float)
+
+    def f(state):
+        return np.array(paper_rhs(state[0], state[1], state[2]))
+    for _ in range(nodes):
+        k1 = f(u)
+        k2 = f(u + 0.5 * d * k1)
+        k3 = f(u + 0.5 * d * k2)
+        k4 = f(u + d * k3)
+        u = u + d * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        if not (u[2] > 0.0 and np.all(np.isfinite(u))):
+            return -math.inf
+    return u[0]
+
+
+def rk4_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
+    """Return max over gamma(0) of h(t_f) of the RK4 recursion (bounded Brent), and gamma(0)."""
+    best = optimize.minimize_scalar(
+        lambda g0: -rk4_final_altitude(g0, h0, v0, x0, horizon, nodes), bounds=(0.5, 1.55),
+        method='bounded', options={'xatol': 1e-10})
+    return -best.fun, best.x
+
+
 def trajectory_message(t, h, gamma, v, x):
     """Build the ~/trajectory contract as a Python Float64MultiArray, field by field."""
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
