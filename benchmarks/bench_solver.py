@@ -96,7 +96,7 @@ def kernel_floor(plan, repeat):
 
 
 def plan_constants():
-    """The paper aircraft's kernel constants."""
+    """Return the paper aircraft's kernel constants."""
     from climb_planner.model import PAPER_AIRCRAFT
     return PAPER_AIRCRAFT.kernel_constants()
 
@@ -234,7 +234,7 @@ def main():
     bvp = median_time(bvp_paper_case, args.repeat)
     print('paper case (N = 10000), median of repeated solves after warm-up')
     print(f'  climb_planner sweep + Newton      {ours * 1e3:8.2f} ms  '
-          f'({first.iterations} Newton iteration(s) after the ladder\'s guess)')
+          f"({first.iterations} Newton iteration(s) after the ladder's guess)")
     print(f'  kernel floor (fine-grid passes)   {floor * 1e3:8.2f} ms  '
           f'(1 linearising pass + back-substitution + 1 residual pass; total / floor '
           f'{ours / floor:.2f})')

@@ -10,9 +10,10 @@ Measured against shooting on the ODE (DOP853, rtol 1e-13): within 6% of the
 true error for Euler at 10^3-10^4 steps and RK4 at 32-200 (``test_accuracy``).
 
 ``accuracy`` mode solves a pilot grid, predicts from its estimate the steps
-that bring the error to ``accuracy / ACCURACY_AIM`` (error ~ N^-p) and solves
-there, seeded by the pilot (``guess.ladder``); again if the estimate still
-exceeds ``accuracy``.
+that bring the error to ``accuracy / ACCURACY_AIM`` (error ~ N^-p; beyond twice
+the pilot's, rounded up to a multiple of them) and solves there, seeded by the pilot
+(``guess.ladder``), whose solution is then the companion; again if the
+estimate still exceeds ``accuracy``.
 """
 
 import math
@@ -20,7 +21,7 @@ import math
 import numpy as np
 
 #: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4).
-PILOT_NODES = (1000, 32)
+PILOT_NODES = (1000, 16)
 #: The steps for an accuracy aim at this much less than it.
 ACCURACY_AIM = 1.5
 #: Most grids ``accuracy`` mode solves after the pilot.
@@ -77,5 +78,11 @@ def error_estimate(u, companion, order, update):
 
 
 def nodes_for(accuracy, nodes, estimate, order):
-    """Return the steps that bring ``estimate`` on ``nodes`` steps to accuracy / ACCURACY_AIM."""
-    return math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / order))
+    """Return the steps that bring ``estimate`` on ``nodes`` steps to accuracy / ACCURACY_AIM.
+
+    Beyond twice ``nodes``, rounded up to a multiple of ``nodes``: the grid
+    solved on ``nodes`` steps is then the new one's companion at its own samples
+    (no interpolation) for at most half as many steps more.
+    """
+    needed = math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / order))
+    return needed if needed <= 2 * nodes else nodes * math.ceil(needed / nodes)

@@ -153,7 +153,11 @@ def resample(u, nodes):
     position = np.arange(nodes + 1) * (coarse_nodes / nodes)
     left = np.minimum(position.astype(np.intp), coarse_nodes - 1)
     weight = position - left
-    result = np.empty((len(u), nodes + 1))
+    result = np.empty((len(u), nodes + 1))      # C order, whatever numpy's indexing returns
+    if isinstance(u, np.ndarray):
+        np.multiply(u[:, left], 1.0 - weight, out=result)
+        result += u[:, left + 1] * weight
+        return result
     for k, row in enumerate(u):
         result[k] = row[left] * (1.0 - weight) + row[left + 1] * weight
     return result

@@ -222,7 +222,10 @@ class ClimbPlannerNode(Node):
                 last, last_aircraft = self._last_plan
                 if last.scheme == settings['scheme'] and last_aircraft == aircraft:
                     guess = last
-            solution = solve_climb(**settings, aircraft=aircraft, initial_guess=guess)
+            try:
+                solution = solve_climb(**settings, aircraft=aircraft, initial_guess=guess)
+            except ValueError as error:     # e.g. an accuracy that needs > MAX_NODES steps
+                raise messages.RequestError(str(error)) from None
             if not solution.converged:
                 self._record(settings, solution, None)
                 return self._answer(response, False, messages.failure_reason(solution))

@@ -106,7 +106,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
                    '; ask for less accuracy'))
         before += plan.outcome.iterations + plan.coarse_iterations
         seed = [plan.companion, (nodes, plan.u)]
-        nodes = max(needed, nodes + 1)
+        nodes = needed
         plan = _plan(problem, nodes, None, seed, contraction)
     return plan, before
 

@@ -238,7 +238,7 @@ def euler_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
 
 
 def rk4_final_altitude(gamma0, h0, v0, x0, horizon, nodes):
-    """March the classical Runge-Kutta recursion of the paper's ODE; return h(t_f) (-inf if V <= 0)."""
+    """March the classical Runge-Kutta recursion of the paper's ODE; return h(t_f) (or -inf)."""
     d = horizon / nodes
     u = np.array([h0, gamma0, v0, x0], dtype=float)
 

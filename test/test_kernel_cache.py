@@ -42,6 +42,8 @@ for scheme in ('euler', 'rk4'):
     solve_climb(35000.0, 960.0, 40.0, nodes=500, tolerance=1e-3, residual_tolerance=1e-4,
                 scheme=scheme)
     solve_climb(37630.0, 960.0, 40.0, scheme=scheme)                          # near the bound
+    solve_climb(35000.0, 960.0, 40.0, accuracy=1e-5, scheme=scheme)          # chosen steps
+    solve_climb(5647.4, 1300.0, 600.0, nodes=2000, scheme=scheme)           # ladder restart
 print(json.dumps({'before': before, 'after': signatures()}))
 """
 
@@ -57,7 +59,11 @@ def test_every_request_finds_its_kernels_compiled():
     assert {'climb_planner.' + name for name in (
         'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
         'schemes.march_rk4', 'sweep.back_substitute')} <= compiled
-    assert all(count <= 1 for count in result['before'].values()), result['before']
+    # One specialisation per kernel, but f and its Jacobian: compiled afresh (empty cache),
+    # the passes call it with ``linearise`` as the literal True or False, two types. Loaded
+    # from the cache, it is not compiled at all (0).
+    assert all(count <= (2 if name.endswith('rhs_and_jacobian') else 1)
+               for name, count in result['before'].items()), result['before']
 
 
 @needs_numba

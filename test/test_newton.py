@@ -15,7 +15,7 @@ def problem(target, speed, horizon, altitude=0.0, max_iterations=50):
 
 
 def euler_residual(u, horizon):
-    """The relative residual of u, by the paper's formulas (``references``)."""
+    """Return the relative residual of u, by the paper's formulas (``references``)."""
     d = horizon / (u.shape[1] - 1)
     f = np.array(references.paper_rhs(*u[:3, :-1]))
     scale = 1.0 + np.max(np.abs(u), axis=1)
@@ -23,7 +23,7 @@ def euler_residual(u, horizon):
 
 
 def newton_step(case, u):
-    """The full Newton step from u: the linearisation solved by SuperLU (``references``)."""
+    """Return the full Newton step from u: the linearisation solved by SuperLU (references)."""
     d = case.horizon / (u.shape[1] - 1)
     f, jac = references._rhs_and_jacobian_vectorised(u)
     a = d * jac[:-1]

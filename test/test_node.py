@@ -248,6 +248,36 @@ def test_repeated_request_is_warm_started(planner):
     assert float(warm['gamma']) == pytest.approx(float(cold['gamma']), rel=1e-12)
 
 
+def test_accuracy_field_and_parameter_choose_the_steps(planner):
+    """Ask accuracy in a request, then as a parameter; the reason reports the error estimate."""
+    _, tester = planner
+    local = solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk4')
+    result = tester.plan({**PAPER, 'accuracy': 1e-9, 'scheme': 'rk4'})
+    assert result.successful, result.reason
+    fields = messages.parse_reason(result.reason)
+    assert int(fields['nodes']) == local.nodes and fields['scheme'] == 'rk4'
+    assert float(fields['error_estimate']) == pytest.approx(local.error_estimate, rel=1e-3)
+    assert float(fields['error_estimate']) <= 1e-9
+    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+                                         for m in tester.trajectories))
+    refused = tester.plan({**PAPER, 'accuracy': 1e-9})             # Euler: too many steps
+    assert not refused.successful
+    assert refused.reason.startswith('invalid request: accuracy must be met within MAX_NODES')
+    assert 'scheme rk4' in refused.reason
+    assert tester.set_parameter(raw_parameter('accuracy', DOUBLE, double_value=1e-4)).successful
+    try:
+        fields = messages.parse_reason(tester.plan(PAPER).reason)
+        assert int(fields['nodes']) == solve_climb(35000.0, 960.0, 40.0, accuracy=1e-4).nodes
+        assert float(fields['error_estimate']) <= 1e-4
+        assert not tester.set_parameter(raw_parameter('accuracy', DOUBLE,
+                                                      double_value=-1.0)).successful
+        # accuracy 0 in a request: plan on nodes steps.
+        assert messages.parse_reason(
+            tester.plan({**PAPER, 'accuracy': 0.0, 'nodes': 500}).reason)['nodes'] == '500'
+    finally:
+        tester.set_parameter(raw_parameter('accuracy', DOUBLE, double_value=0.0))
+
+
 def test_diagnostics_report_every_plan(planner):
     _, tester = planner
     tester.subscribe()
@@ -263,6 +293,8 @@ def test_diagnostics_report_every_plan(planner):
     assert float(values['gamma(0) [rad]']) == messages.trajectory_arrays(trajectory)['gamma'][0]
     assert (values['target_altitude [ft]'], values['horizon [s]']) == ('35000.0', '40.0')
     assert values['nodes'] == '10000' and values['scheme'] == 'euler'
+    assert values['steps used'] == '10000' and values['accuracy'] == '0.0'
+    assert values['error_estimate'] == fields['error_estimate']
     served = int(values['plans served'])
     # A plan that fails: WARN, counted as refused; the last good plan is still named.
     refused = int(values['plans refused'])
