@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from ._jit import kernel
 from .newton import run_newton
 from .result import ClimbStatus
 from .schemes import ORDERS
@@ -149,18 +150,25 @@ def resample(u, nodes):
     -------
     ndarray, shape (4, nodes + 1)
     """
-    coarse_nodes = len(u[0]) - 1
-    position = np.arange(nodes + 1) * (coarse_nodes / nodes)
-    left = np.minimum(position.astype(np.intp), coarse_nodes - 1)
-    weight = position - left
-    result = np.empty((len(u), nodes + 1))      # C order, whatever numpy's indexing returns
-    if isinstance(u, np.ndarray):
-        np.multiply(u[:, left], 1.0 - weight, out=result)
-        result += u[:, left + 1] * weight
-        return result
+    result = np.empty((len(u), nodes + 1))
     for k, row in enumerate(u):
-        result[k] = row[left] * (1.0 - weight) + row[left + 1] * weight
+        # The kernel takes writable rows (one specialisation): copy a read-only one
+        # (a plan rebuilt from message bytes), which only a library caller passes.
+        _interpolate(row if row.flags.writeable else row.copy(), result[k])
     return result
+
+
+@kernel
+def _interpolate(row, out):
+    """Write ``row`` (M + 1 samples on [0, T]) linearly interpolated at len(out) uniform times."""
+    coarse_nodes = row.shape[0] - 1
+    nodes = out.shape[0] - 1
+    ratio = coarse_nodes / nodes
+    for n in range(nodes + 1):
+        position = n * ratio
+        left = min(int(position), coarse_nodes - 1)
+        weight = position - left
+        out[n] = row[left] * (1.0 - weight) + row[left + 1] * weight
 
 
 def warm_start(problem, previous, nodes):
