@@ -40,6 +40,19 @@ def test_solve_json_paper_case():
     assert summary['units'] == {'t': 's', 'h': 'ft', 'gamma': 'rad', 'V': 'ft/s', 'x': 'ft'}
     for key in ('message', 'residual', 'solve_time_s'):
         assert key in summary
+    assert summary['error_estimate'] == local.error_estimate
+
+
+def test_solve_with_accuracy_reports_the_steps_and_the_estimate():
+    done = run('solve', *PAPER_ARGS, '--accuracy', '1e-9', '--scheme', 'rk4')
+    assert done.returncode == 0, done.stderr
+    local = solve_climb(35000, 960, 40, accuracy=1e-9, scheme='rk4')
+    assert f'error estimate {local.error_estimate:.2e}' in done.stdout
+    assert f'N = {local.nodes})' in done.stdout
+    refused = run('solve', *PAPER_ARGS, '--accuracy', '1e-9')
+    assert refused.returncode == 2
+    assert refused.stderr.startswith('climb_planner: error: accuracy must be met within')
+    assert refused.stderr.count('\n') == 1
 
 
 def test_solve_writes_csv_and_plot(tmp_path):
@@ -90,6 +103,11 @@ def test_call_a_running_node(tmp_path):
         summary = json.loads(done.stdout)
         local = solve_climb(35000, 960, 40, nodes=2000)
         assert summary['final'] == local.state(-1) and summary['nodes'] == 2000
+        assert summary['error_estimate'] == pytest.approx(local.error_estimate, rel=1e-3)
+        chosen = strict_json(run('call', *PAPER_ARGS, '--accuracy', '1e-4', '--json',
+                                 '--timeout', '60').stdout)
+        assert chosen['nodes'] == solve_climb(35000, 960, 40, accuracy=1e-4).nodes
+        assert chosen['error_estimate'] <= 1e-4
         table = np.loadtxt(tmp_path / 'c.csv', delimiter=',', skiprows=1)
         np.testing.assert_array_equal(table[:, 2], local.gamma)
 
