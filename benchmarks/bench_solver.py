@@ -239,10 +239,10 @@ def main():
           f'(1 linearising pass + back-substitution + 1 residual pass; total / floor '
           f'{ours / floor:.2f})')
     print(f'  Newton + scipy solve_banded       {banded * 1e3:8.2f} ms  '
-          f'({banded_iterations} Newton steps from the straight line)  '
+          f'({banded_iterations} Newton iterations from the straight line)  '
           f'ratio {banded / ours:6.1f}x')
     print(f'  the same, from our nested guess     {banded_nested * 1e3:8.2f} ms  '
-          f'({nested_iterations} Newton steps; guess not timed)  '
+          f'({nested_iterations} Newton iterations; guess not timed)  '
           f'ratio {banded_nested / ours:6.1f}x')
     print(f'  scipy solve_bvp (continuous, 1e-8){bvp * 1e3:8.2f} ms  ratio {bvp / ours:6.1f}x')
     print(f'  gamma(0): sweep {first.gamma[0]:.12f}, banded {banded_u[1, 0]:.12f}, '

@@ -66,7 +66,7 @@ _SOLVER_SETTINGS = {
     'residual_tolerance': ('largest discrete residual u(n+1) - Phi(u(n)), in max-norm relative '
                            'to 1 + max|state|, at which a plan has converged (together with '
                            'tolerance); > 0', {}),
-    'max_iterations': ('Newton iterations allowed per plan',
+    'max_iterations': ("Newton iterations allowed per grid (the plan's and each coarse one)",
                        {'integer_range': [IntegerRange(from_value=1, to_value=MAX_ITERATIONS_CAP,
                                                        step=1)]}),
     'initial_altitude': ('h(0) [ft] when a request does not give it; finite', {}),

@@ -6,7 +6,7 @@
     accuracy: 0.0                # largest relative error vs the exact climb; 0: use nodes
     tolerance: 1.0e-10           # relative Newton update bound (> 0)
     residual_tolerance: 1.0e-10  # relative discrete residual bound (> 0)
-    max_iterations: 50           # Newton steps per plan (1 .. 1000)
+    max_iterations: 50           # Newton iterations per grid (1 .. 1000)
     initial_altitude: 0.0        # h(0) [ft] when a request does not give it
     initial_x: 0.0               # x(0) [ft] when a request does not give it
     scheme: euler                # euler (the paper's) or rk4
