@@ -4,9 +4,11 @@ Plans run one at a time in their own callback group; the parameter services
 (what ``ros2 param`` calls) run in the default group on other executor threads,
 so they answer during a long solve (the solver releases the GIL).
 
-The node keeps its last converged plan and offers it to the solver as a warm
-start (``warm_start`` parameter) when the scheme and aircraft are unchanged;
-the solver uses it when it is close enough to help (a repeated request).
+The node keeps its last converged plan and, with the ``warm_start`` parameter
+(off by default: since the ladder's guess leaves one Newton iteration it no
+longer saves time), offers it to the solver as a warm start when the scheme and
+aircraft are unchanged; the solver uses it when it is close enough (a repeated
+request).
 
 A plan publishes ~/trajectory and ~/path, then answers: both are written as
 CDR bytes by numpy (``cdr``), so a subscriber that reacts to the answer finds
@@ -87,8 +89,9 @@ OUTPUT_PARAMETERS = {
                        'ends kept (~/trajectory always has every sample)',
                        {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES + 1,
                                                        step=1)]}),
-    'warm_start': (True, 'start Newton from the last plan when that helps (same scheme and '
-                   'aircraft, a nearly repeated request)', {}),
+    'warm_start': (False, 'start Newton from the last plan when it is close (same scheme and '
+                   'aircraft, a nearly repeated request): keeps a repeated plan on its branch; '
+                   'no faster than the default guess', {}),
 }
 
 

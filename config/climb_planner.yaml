@@ -12,7 +12,7 @@
     scheme: euler                # euler (the paper's) or rk4
     frame_id: map                # header.frame_id of ~/path
     path_max_poses: 500          # most poses in ~/path (decimated evenly, ends kept)
-    warm_start: true             # start from the last plan when that helps
+    warm_start: false            # start from the last plan when it is close
     aircraft:                    # the paper's aircraft (section 3)
       mass: 264000.0             # m_f = 120000 (2.2)
       wing_area: 2662.4000000000005  # S_f = 260 (3.2)^2 [ft^2]

@@ -237,10 +237,13 @@ def test_repeated_request_is_warm_started(planner):
     bool_type = 1   # ParameterType.PARAMETER_BOOL
     off = raw_parameter('warm_start', bool_type, bool_value=False)
     on = raw_parameter('warm_start', bool_type, bool_value=True)
-    assert tester.set_parameter(off).successful
+    assert tester.get_parameter('warm_start').bool_value is False      # the default
     cold = messages.parse_reason(tester.plan(PAPER).reason)
     assert tester.set_parameter(on).successful
-    warm = messages.parse_reason(tester.plan(PAPER).reason)
+    try:
+        warm = messages.parse_reason(tester.plan(PAPER).reason)
+    finally:
+        assert tester.set_parameter(off).successful
     assert cold['warm_start'] == 'no' and warm['warm_start'] == 'yes'
     assert int(warm['iterations']) <= int(cold['iterations'])
     # No ladder: the only coarse grid is the error estimate's companion, solved from the plan.
