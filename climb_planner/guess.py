@@ -15,7 +15,7 @@ import numpy as np
 from ._jit import kernel
 from .newton import run_newton
 from .result import ClimbStatus
-from .schemes import ORDERS
+from .schemes import ORDERS, RK4
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
 #: first pivot of the sweep (d V cos gamma) vanishes.
@@ -100,7 +100,7 @@ def ladder(problem, nodes, solved, contraction):
         if len(solved) >= 2:
             u = extrapolate(solved[-2], solved[-1], grid, ORDERS[problem.scheme])
         elif solved:
-            u = resample(solved[-1][1], grid)
+            u = resample(solved[-1][1], grid, cubic=problem.scheme == RK4)
         else:
             u = straight_line_guess(problem.target, problem.speed, problem.horizon,
                                     problem.altitude, problem.x0, grid)
@@ -131,11 +131,12 @@ def extrapolate(coarser, coarse, nodes, order):
     """
     (n2, u2), (n1, u1) = coarser, coarse
     weight = (nodes ** -order - n1 ** -order) / (n2 ** -order - n1 ** -order)
-    return resample(u1 + weight * (resample(u2, n1) - u1), nodes)
+    cubic = order > 2
+    return resample(u1 + weight * (resample(u2, n1, cubic) - u1), nodes, cubic)
 
 
-def resample(u, nodes):
-    """Linearly interpolate states on a uniform grid onto another uniform grid.
+def resample(u, nodes, cubic=False):
+    """Interpolate states on a uniform grid onto another uniform grid.
 
     Parameters
     ----------
@@ -145,6 +146,9 @@ def resample(u, nodes):
         plan reads ~2 nodes + 2 samples, not 32 MB).
     nodes : int
         N: the result is at t_n = n T / N, same T.
+    cubic : bool
+        Cubic interpolation (error O(d^4), what RK4's guesses need: ``_interpolate``)
+        instead of linear (O(d^2), below Euler's O(d) and 2.5x cheaper).
 
     Returns
     -------
@@ -154,16 +158,31 @@ def resample(u, nodes):
     for k, row in enumerate(u):
         # The kernel takes writable rows (one specialisation): copy a read-only one
         # (a plan rebuilt from message bytes), which only a library caller passes.
-        _interpolate(row if row.flags.writeable else row.copy(), result[k])
+        _interpolate(row if row.flags.writeable else row.copy(), result[k], cubic)
     return result
 
 
 @kernel
-def _interpolate(row, out):
-    """Write ``row`` (M + 1 samples on [0, T]) linearly interpolated at len(out) uniform times."""
+def _interpolate(row, out, cubic):
+    """Write ``row`` (M + 1 samples on [0, T]) interpolated at len(out) uniform times.
+
+    Linear, or cubic: the Lagrange polynomial through the 4 samples around each
+    time (the window shifted inwards at the ends; linear when M < 3).
+    """
     coarse_nodes = row.shape[0] - 1
     nodes = out.shape[0] - 1
     ratio = coarse_nodes / nodes
+    if cubic and coarse_nodes >= 3:
+        for n in range(nodes + 1):
+            position = n * ratio
+            first = min(max(int(position) - 1, 0), coarse_nodes - 3)
+            a = position - first            # in [0, 3]: samples first .. first + 3
+            b = a - 1.0
+            c = a - 2.0
+            d = a - 3.0
+            out[n] = (b * c * (row[first + 3] * a - row[first] * d) / 6.0
+                      + a * d * (row[first + 1] * c - row[first + 2] * b) / 2.0)
+        return
     for n in range(nodes + 1):
         position = n * ratio
         left = min(int(position), coarse_nodes - 1)
@@ -177,7 +196,8 @@ def warm_start(problem, previous, nodes):
     h is shifted by a linear ramp so that h(0) = h0 and h(t_f) = h_f, V and x by
     constants so that V(0) = V0 and x(0) = x0; gamma is kept.
     """
-    u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes)
+    u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes,
+                 cubic=problem.scheme == RK4)
     s = np.linspace(0.0, 1.0, nodes + 1)
     u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
     u[2] += problem.speed - u[2, 0]

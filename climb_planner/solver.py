@@ -24,7 +24,7 @@ from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import highest_reachable
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
-from .schemes import ORDERS, SCHEMES
+from .schemes import ORDERS, RK4, SCHEMES
 
 
 class _Plan(NamedTuple):
@@ -71,7 +71,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction):
     for coarse in sorted({companion_nodes(nodes), max(nodes // 2, 1)}):
         if companion is not None:
             break
-        u_coarse = resample(u, coarse)
+        u_coarse = resample(u, coarse, cubic=problem.scheme == RK4)
         extra = run_newton(problem, u_coarse, contraction)
         coarse_iterations += extra.iterations
         if extra.status is ClimbStatus.CONVERGED:

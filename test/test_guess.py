@@ -1,0 +1,39 @@
+"""Resampling between grids: linear against numpy.interp, cubic exact on cubics."""
+
+from climb_planner.guess import resample
+import numpy as np
+import pytest
+
+
+@pytest.mark.parametrize('coarse, fine', [(1250, 10000), (7, 777), (100, 13), (3, 40), (1, 9)])
+def test_linear_resampling_is_numpy_interp(coarse, fine):
+    u = np.random.default_rng(coarse).normal(size=(4, coarse + 1))
+    x, xs = np.linspace(0.0, 1.0, coarse + 1), np.linspace(0.0, 1.0, fine + 1)
+    expected = np.array([np.interp(xs, x, row) for row in u])
+    np.testing.assert_allclose(resample(u, fine), expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize('coarse, fine', [(1250, 10000), (8, 64), (16, 62), (100, 13), (3, 40)])
+def test_cubic_resampling_is_exact_on_cubics(coarse, fine):
+    x, xs = np.linspace(0.0, 1.0, coarse + 1), np.linspace(0.0, 1.0, fine + 1)
+
+    def polynomials(t):
+        return np.array([t ** 3 - 2.0 * t + 1.0, 3.0 * t ** 2, t, np.ones_like(t)])
+    np.testing.assert_allclose(resample(polynomials(x), fine, cubic=True), polynomials(xs),
+                               rtol=0, atol=1e-12)
+
+
+def test_cubic_resampling_is_fourth_order():
+    """A smooth non-polynomial: halving the coarse step divides the error by ~16."""
+    xs = np.linspace(0.0, 1.0, 1001)
+    errors = [np.abs(resample(np.sin(3.0 * np.linspace(0.0, 1.0, m + 1))[None].repeat(4, 0),
+                              1000, cubic=True) - np.sin(3.0 * xs)).max() for m in (37, 74)]
+    assert 12 < errors[0] / errors[1] < 20, errors
+
+
+def test_read_only_rows_are_resampled_too():
+    u = np.linspace(0.0, 1.0, 11)[None].repeat(4, 0)
+    rows = [row.copy() for row in u]
+    for row in rows:
+        row.flags.writeable = False
+    np.testing.assert_allclose(resample(rows, 20), resample(u, 20), rtol=0, atol=0)
