@@ -68,6 +68,16 @@ def euler_final_state(gamma0, h0, v0, x0, horizon, nodes):
     return h, gamma, v, x
 
 
+def euler_trajectory(gamma0, h0, v0, x0, horizon, nodes):
+    """Return every state of the forward-Euler march from (h0, gamma0, v0, x0): (4, nodes + 1)."""
+    d = horizon / nodes
+    u = np.empty((4, nodes + 1))
+    u[:, 0] = h0, gamma0, v0, x0
+    for n in range(nodes):
+        u[:, n + 1] = u[:, n] + d * np.array(paper_rhs(*u[:3, n]))
+    return u
+
+
 def lowest_root_bracket(height_miss, low=-1.0, high=1.55, samples=52):
     """Scan gamma(0) upwards; return the first interval where height_miss changes sign.
 

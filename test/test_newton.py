@@ -117,3 +117,22 @@ def test_rk4_highest_reachable_matches_its_reference():
     bound, gamma0 = references.rk4_highest_reachable(960.0, 40.0, 200)
     assert solution.highest_reachable == pytest.approx(bound, rel=1e-10)
     assert f'(gamma(0) = {gamma0:.4f} rad)' in solution.message
+
+
+@pytest.mark.parametrize('tolerance', [1e-3, 1e-5, 1e-7, 1e-9])
+@pytest.mark.parametrize('case', [(35000.0, 960.0, 40.0), (20000.0, 500.0, 60.0),
+                                  (10000.0, 500.0, 120.0)])
+def test_tolerance_bounds_the_distance_from_the_discrete_solution(case, tolerance):
+    """Newton from the straight line stops on its quadratic prediction within tolerance.
+
+    The discrete solution: Euler shooting on gamma(0) with brentq (``references``).
+    """
+    gamma0, _ = references.euler_shooting(*case, 400)
+    exact = references.euler_trajectory(gamma0, 0.0, case[1], 0.0, case[2], 400)
+    u = straight_line_guess(*case, 0.0, 0.0, 400)
+    outcome = run_newton(problem(*case)._replace(tolerance=tolerance), u, np.zeros(1))
+    assert outcome.status is ClimbStatus.CONVERGED
+    scale = 1.0 + np.max(np.abs(u), axis=1)
+    distance = np.max(np.max(np.abs(u - exact), axis=1) / scale)
+    assert distance <= tolerance, (distance, outcome)
+    assert outcome.update <= tolerance
