@@ -2,7 +2,7 @@
 
 import math
 
-from climb_planner import guess, MAX_NODES, solve_climb
+from climb_planner import accuracy, ClimbStatus, guess, MAX_NODES, solve_climb
 from climb_planner.accuracy import PILOT_NODES
 from climb_planner.schemes import SCHEMES
 import pytest
@@ -89,3 +89,13 @@ def test_paper_case_takes_one_newton_iteration_on_its_grid(monkeypatch):
     # The assertion above is what a regression of the weights breaks:
     monkeypatch.setattr(guess, 'ORDERS', {code: order + 1 for code, order in guess.ORDERS.items()})
     assert solve_climb(35000.0, 960.0, 40.0).iterations == 2
+
+
+def test_an_accuracy_not_met_in_its_rounds_is_reported_inaccurate(monkeypatch):
+    monkeypatch.setattr(accuracy, 'ACCURACY_ROUNDS', 0)     # only the pilot grid
+    solution = solve_climb(35000.0, 960.0, 40.0, accuracy=1e-5)
+    assert solution.status is ClimbStatus.INACCURATE and not solution.converged
+    assert solution.nodes == PILOT_NODES[SCHEMES['euler']]
+    assert solution.error_estimate > 1e-5
+    assert solution.message == (f'converged on {solution.nodes} steps, but the error estimate '
+                                f'{solution.error_estimate:.3g} does not meet accuracy 1e-05')
