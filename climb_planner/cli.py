@@ -33,9 +33,10 @@ PROBLEM_OPTIONS = (
     ('--nodes', int, 'time steps N, 2 ... 1000000'),
     ('--accuracy', float, 'largest error against the exact climb (relative max-norm, as the '
      'error estimate), 0 <= accuracy < 1: the steps are chosen to meet it; 0 uses --nodes'),
-    ('--tolerance', float, 'relative Newton update bound, > 0'),
+    ('--tolerance', float, "bound on the plan's distance from the discrete solution (the "
+     'Newton update), relative max-norm, > 0'),
     ('--residual-tolerance', float, 'relative residual bound, > 0'),
-    ('--max-iterations', int, 'Newton iterations allowed, 1 ... 1000'),
+    ('--max-iterations', int, 'Newton iterations allowed per grid, 1 ... 1000'),
     ('--scheme', str, "'euler' (the paper's) or 'rk4'"),
 )
 UNITS = dict(zip(('t',) + STATE_NAMES, ('s',) + STATE_UNITS))
