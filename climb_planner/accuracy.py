@@ -6,8 +6,9 @@ Euler, 4 for RK4). With the plan u_N and a companion u_M on a coarser grid
 error at the companion's times: ``u_N - u* ~ (u_M - u_N) / ((N / M)^p - 1)``.
 ``error_estimate`` is that, in the residual's relative max-norm (``newton``),
 plus the plan's Newton ``update`` (its distance from the discrete solution).
-Measured against shooting on the ODE (DOP853, rtol 1e-13): within 6% of the
-true error for Euler at 10^3-10^4 steps and RK4 at 32-200 (``test_accuracy``).
+Measured against shooting on the ODE (DOP853, rtol 1e-13), four cases: 0.955 to
+1.079 times the true error for Euler at 777-100 001 steps and RK4 at 40-200
+(``test/test_accuracy.py``).
 
 ``accuracy`` mode solves a pilot grid, predicts from its estimate the steps
 that bring the error to ``accuracy / ACCURACY_AIM`` (error ~ N^-p; beyond twice
