@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from .guess import resample
+
 #: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4).
 PILOT_NODES = (1000, 16)
 #: The steps for an accuracy aim at this much less than it.
@@ -41,18 +43,7 @@ def at_companion_times(u, nodes):
     big_n = u.shape[1] - 1
     if big_n % nodes == 0:
         return u[:, ::big_n // nodes]
-    points = min(INTERPOLATION_POINTS, big_n + 1)
-    position = np.arange(nodes + 1) * (big_n / nodes)
-    left = np.clip(np.floor(position).astype(np.intp) - (points - 1) // 2, 0, big_n + 1 - points)
-    offset = position - left
-    result = np.zeros((u.shape[0], nodes + 1))
-    for i in range(points):
-        weight = np.ones(nodes + 1)
-        for j in range(points):
-            if j != i:
-                weight *= (offset - j) / (i - j)
-        result += weight * u[:, left + i]
-    return result
+    return resample(u, nodes, INTERPOLATION_POINTS)
 
 
 def error_estimate(u, companion, order, update):

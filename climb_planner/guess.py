@@ -15,7 +15,7 @@ import numpy as np
 from ._jit import kernel
 from .newton import run_newton
 from .result import ClimbStatus
-from .schemes import ORDERS, RK4
+from .schemes import EULER, ORDERS, RK4
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
 #: first pivot of the sweep (d V cos gamma) vanishes.
@@ -27,6 +27,9 @@ NESTED_MIN_NODES = 100
 #: The companion has nodes // NESTED_RATIO steps when that is at least this
 #: many, otherwise nodes // 2.
 COMPANION_MIN_NODES = 6
+#: Points of the interpolation of a guess between grids, by scheme code: linear
+#: for Euler, cubic for RK4 (its error, O(d^4), is then below the scheme's).
+GUESS_POINTS = {EULER: 2, RK4: 4}
 #: A warm start is used when its relative residual is at most this: about what
 #: the ladder's guess reaches (so it saves Newton iterations, not just the ladder).
 WARM_START_RESIDUAL = 1e-8
@@ -98,9 +101,9 @@ def ladder(problem, nodes, solved, contraction):
     iterations = 0
     for grid in [g for g in ladder_grids(nodes) if g > finest] + [nodes]:
         if len(solved) >= 2:
-            u = extrapolate(solved[-2], solved[-1], grid, ORDERS[problem.scheme])
+            u = extrapolate(solved[-2], solved[-1], grid, problem.scheme)
         elif solved:
-            u = resample(solved[-1][1], grid, cubic=problem.scheme == RK4)
+            u = resample(solved[-1][1], grid, GUESS_POINTS[problem.scheme])
         else:
             u = straight_line_guess(problem.target, problem.speed, problem.horizon,
                                     problem.altitude, problem.x0, grid)
@@ -114,7 +117,7 @@ def ladder(problem, nodes, solved, contraction):
             solved, all_converged = [], False
 
 
-def extrapolate(coarser, coarse, nodes, order):
+def extrapolate(coarser, coarse, nodes, scheme):
     """Richardson-extrapolate two solutions of an order-p scheme to ``nodes`` steps.
 
     The solution on step d is u*(t) + c(t) d^p + ...; from two grids (nodes
@@ -126,16 +129,17 @@ def extrapolate(coarser, coarse, nodes, order):
         The two solutions, with their numbers of steps n2 < n1.
     nodes : int
         Steps of the grid to extrapolate to.
-    order : int
-        p, the order of the scheme.
+    scheme : int
+        Kernel code of the scheme: its order p (``ORDERS``) and the
+        interpolation between grids (``GUESS_POINTS``).
     """
     (n2, u2), (n1, u1) = coarser, coarse
+    order, points = ORDERS[scheme], GUESS_POINTS[scheme]
     weight = (nodes ** -order - n1 ** -order) / (n2 ** -order - n1 ** -order)
-    cubic = order > 2
-    return resample(u1 + weight * (resample(u2, n1, cubic) - u1), nodes, cubic)
+    return resample(u1 + weight * (resample(u2, n1, points) - u1), nodes, points)
 
 
-def resample(u, nodes, cubic=False):
+def resample(u, nodes, points=2):
     """Interpolate states on a uniform grid onto another uniform grid.
 
     Parameters
@@ -146,9 +150,10 @@ def resample(u, nodes, cubic=False):
         plan reads ~2 nodes + 2 samples, not 32 MB).
     nodes : int
         N: the result is at t_n = n T / N, same T.
-    cubic : bool
-        Cubic interpolation (error O(d^4), what RK4's guesses need: ``_interpolate``)
-        instead of linear (O(d^2), below Euler's O(d) and 2.5x cheaper).
+    points : int
+        Samples of the Lagrange polynomial through each new time (``_interpolate``):
+        2 (linear, error O(d^2), below Euler's O(d)), 4 (cubic, O(d^4), what
+        RK4's guesses need: ``GUESS_POINTS``) or 6 (the error estimate).
 
     Returns
     -------
@@ -158,36 +163,53 @@ def resample(u, nodes, cubic=False):
     for k, row in enumerate(u):
         # The kernel takes writable rows (one specialisation): copy a read-only one
         # (a plan rebuilt from message bytes), which only a library caller passes.
-        _interpolate(row if row.flags.writeable else row.copy(), result[k], cubic)
+        _interpolate(row if row.flags.writeable else row.copy(), result[k], points)
     return result
 
 
 @kernel
-def _interpolate(row, out, cubic):
+def _interpolate(row, out, points):
     """Write ``row`` (M + 1 samples on [0, T]) interpolated at len(out) uniform times.
 
-    Linear, or cubic: the Lagrange polynomial through the 4 samples around each
-    time (the window shifted inwards at the ends; linear when M < 3).
+    Each value is the Lagrange polynomial through the ``points`` samples around
+    its time (the window shifted inwards at the ends; fewer points when M + 1 <
+    ``points``); at a sample's own time, that sample.
     """
     coarse_nodes = row.shape[0] - 1
     nodes = out.shape[0] - 1
     ratio = coarse_nodes / nodes
-    if cubic and coarse_nodes >= 3:
+    points = min(points, coarse_nodes + 1)
+    if points == 2:
+        # The same formula, written out: 2.5x faster on the Euler ladder's hot path.
         for n in range(nodes + 1):
             position = n * ratio
-            first = min(max(int(position) - 1, 0), coarse_nodes - 3)
-            a = position - first            # in [0, 3]: samples first .. first + 3
-            b = a - 1.0
-            c = a - 2.0
-            d = a - 3.0
-            out[n] = (b * c * (row[first + 3] * a - row[first] * d) / 6.0
-                      + a * d * (row[first + 1] * c - row[first + 2] * b) / 2.0)
+            first = min(int(position), coarse_nodes - 1)
+            offset = position - first
+            out[n] = row[first] * (1.0 - offset) + row[first + 1] * offset
         return
+    # Weight of sample i at offset s: prod_{j<i}(s - j) prod_{j>i}(s - j) / prod_{j!=i}(i - j);
+    # the products by prefix and suffix (no division by s - i), the denominators once.
+    inverse_denominator = np.empty(points)
+    for i in range(points):
+        denominator = 1.0
+        for j in range(points):
+            if j != i:
+                denominator *= i - j
+        inverse_denominator[i] = 1.0 / denominator
+    suffix = np.empty(points)
     for n in range(nodes + 1):
         position = n * ratio
-        left = min(int(position), coarse_nodes - 1)
-        weight = position - left
-        out[n] = row[left] * (1.0 - weight) + row[left + 1] * weight
+        first = min(max(int(position) - (points // 2 - 1), 0), coarse_nodes + 1 - points)
+        offset = position - first           # in [0, points - 1]
+        suffix[points - 1] = 1.0
+        for i in range(points - 1, 0, -1):
+            suffix[i - 1] = suffix[i] * (offset - i)
+        prefix = 1.0
+        value = 0.0
+        for i in range(points):
+            value += prefix * suffix[i] * inverse_denominator[i] * row[first + i]
+            prefix *= offset - i
+        out[n] = value
 
 
 def warm_start(problem, previous, nodes):
@@ -197,7 +219,7 @@ def warm_start(problem, previous, nodes):
     constants so that V(0) = V0 and x(0) = x0; gamma is kept.
     """
     u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes,
-                 cubic=problem.scheme == RK4)
+                 GUESS_POINTS[problem.scheme])
     s = np.linspace(0.0, 1.0, nodes + 1)
     u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
     u[2] += problem.speed - u[2, 0]

@@ -18,13 +18,14 @@ from typing import NamedTuple
 import numpy as np
 
 from . import accuracy as accuracy_module
-from .guess import companion_nodes, ladder, resample, warm_start, WARM_START_RESIDUAL
+from .guess import (companion_nodes, GUESS_POINTS, ladder, resample, warm_start,
+                    WARM_START_RESIDUAL)
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
 from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import highest_reachable
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
-from .schemes import ORDERS, RK4, SCHEMES
+from .schemes import ORDERS, SCHEMES
 
 
 class _Plan(NamedTuple):
@@ -71,7 +72,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction):
     for coarse in sorted({companion_nodes(nodes), max(nodes // 2, 1)}):
         if companion is not None:
             break
-        u_coarse = resample(u, coarse, cubic=problem.scheme == RK4)
+        u_coarse = resample(u, coarse, GUESS_POINTS[problem.scheme])
         extra = run_newton(problem, u_coarse, contraction)
         coarse_iterations += extra.iterations
         if extra.status is ClimbStatus.CONVERGED:

@@ -1,4 +1,4 @@
-"""Resampling between grids: linear against numpy.interp, cubic exact on cubics."""
+"""Resampling between grids: linear against numpy.interp, cubic and quintic exact."""
 
 from climb_planner.guess import resample
 import numpy as np
@@ -19,7 +19,7 @@ def test_cubic_resampling_is_exact_on_cubics(coarse, fine):
 
     def polynomials(t):
         return np.array([t ** 3 - 2.0 * t + 1.0, 3.0 * t ** 2, t, np.ones_like(t)])
-    np.testing.assert_allclose(resample(polynomials(x), fine, cubic=True), polynomials(xs),
+    np.testing.assert_allclose(resample(polynomials(x), fine, 4), polynomials(xs),
                                rtol=0, atol=1e-12)
 
 
@@ -27,7 +27,7 @@ def test_cubic_resampling_is_fourth_order():
     """A smooth non-polynomial: halving the coarse step divides the error by ~16."""
     xs = np.linspace(0.0, 1.0, 1001)
     errors = [np.abs(resample(np.sin(3.0 * np.linspace(0.0, 1.0, m + 1))[None].repeat(4, 0),
-                              1000, cubic=True) - np.sin(3.0 * xs)).max() for m in (37, 74)]
+                              1000, 4) - np.sin(3.0 * xs)).max() for m in (37, 74)]
     assert 12 < errors[0] / errors[1] < 20, errors
 
 
@@ -37,3 +37,13 @@ def test_read_only_rows_are_resampled_too():
     for row in rows:
         row.flags.writeable = False
     np.testing.assert_allclose(resample(rows, 20), resample(u, 20), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize('coarse, fine', [(1250, 156), (123, 15), (16, 62), (5, 40)])
+def test_six_point_resampling_is_exact_on_quintics(coarse, fine):
+    x, xs = np.linspace(0.0, 1.0, coarse + 1), np.linspace(0.0, 1.0, fine + 1)
+
+    def polynomials(t):
+        return np.array([t ** 5 - t ** 4, 2.0 * t ** 3 + t, t ** 2, np.ones_like(t)])
+    np.testing.assert_allclose(resample(polynomials(x), fine, 6), polynomials(xs),
+                               rtol=0, atol=1e-12)
