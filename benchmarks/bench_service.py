@@ -6,7 +6,7 @@ that receives ~/trajectory and ~/path as raw CDR bytes, as ``climb_planner
 call`` does (and not /diagnostics). All in one run it prints:
 
 - the floor: the same node's idle ``get_parameters`` round trip (DDS + two
-  rclpy executors, no work);
+  rclpy executors, no work), measured in blocks alternating with the plans';
 - the plan overhead (round trip - solve_time_s the node reports), p50 and p99,
   paper case back to back, with the default path and with the full path, and
   its ratio to the floor;
@@ -75,13 +75,21 @@ def plans(client, request, calls):
     return round_trips, solves
 
 
-def series(calls, path_max_poses=None, big=False, topics=True):
-    """Run one planner; return its figures."""
+def series(calls, path_max_poses=None, big=False, topics=True, blocks=10):
+    """Run one planner; return its figures.
+
+    The floor and the plans are measured in alternating blocks, so that both
+    see the machine as it is at the moment (its speed drifts by ~15%).
+    """
     ros_args = [] if path_max_poses is None else ['-p', f'path_max_poses:={path_max_poses}']
     with running_planner(*ros_args, raw=True, diagnostics=False, topics=topics) as (_, client):
         paper = plan_request(PAPER)
         plans(client, paper, 5)                                      # warm-up
-        figures = {'floor': floor(client, calls), 'plans': plans(client, paper, calls)}
+        figures = {'floor': [], 'plans': ([], [])}
+        for _ in range(blocks):
+            figures['floor'] += floor(client, calls // blocks)
+            for kept, new in zip(figures['plans'], plans(client, paper, calls // blocks)):
+                kept += new
         if big:
             figures['big'] = plans(client, plan_request({**PAPER, 'nodes': 1_000_000}), 5)
     return figures
@@ -107,10 +115,8 @@ def main():
     finally:
         rclpy.shutdown()
 
-    base = percentile(default['floor'], 50)
     print(f'~/plan, paper case (N = 10000), {args.calls} calls back to back; '
           'the client takes both topics as raw CDR')
-    line('floor: idle get_parameters round trip', default['floor'])
     for label, figures in (('default path (500 poses)', default),
                            ('full path (10001 poses)', full),
                            ('default path, client not subscribed to the topics', unsubscribed),
@@ -118,10 +124,12 @@ def main():
         round_trips, solves = figures['plans']
         overhead = [rt - s for rt, s in zip(round_trips, solves)]
         print(f' {label}')
+        line('floor: idle get_parameters round trip', figures['floor'])
         line('round trip', round_trips)
         line('solve (node)', solves)
         line('overhead = round trip - solve', overhead)
-        print(f'  {"overhead p50 / floor p50":38s} {percentile(overhead, 50) / base:8.2f}x')
+        print(f'  {"overhead p50 / floor p50":38s} '
+              f'{percentile(overhead, 50) / percentile(figures["floor"], 50):8.2f}x')
     round_trips, solves = default['big']
     print(' N = 1000000 (40 MB trajectory), 5 calls')
     line('round trip', round_trips)

@@ -18,7 +18,11 @@ and its elements::
     nav_msgs/Path: header {stamp {int32 sec, uint32 nanosec}, string frame_id},
         poses[] {header, pose {position {float64 x, y, z},
         orientation {float64 x, y, z, w}}}
+    diagnostic_msgs/DiagnosticArray: header, status[] {byte level, string name,
+        string message, string hardware_id, values[] {string key, string value}}
 """
+
+import struct
 
 import numpy as np
 
@@ -46,10 +50,10 @@ class _Writer:
         self.offset += memoryview(data).nbytes
 
     def uint32(self, value):
-        self.put(np.uint32(value).tobytes(), 4)
+        self.put(struct.pack('<I', value), 4)
 
     def time(self, sec, nanosec):
-        self.put(np.array([sec], '<i4').tobytes() + np.array([nanosec], '<u4').tobytes(), 4)
+        self.put(struct.pack('<iI', sec, nanosec), 4)
 
     def string(self, text):
         data = text.encode() + b'\0'
@@ -86,6 +90,36 @@ def float64_multi_array(dims, rows):
     writer.align(8)
     for row in rows:
         writer.put(memoryview(row).cast('B'))
+    return writer.message()
+
+
+def diagnostic_array(stamp, statuses):
+    """Serialise a diagnostic_msgs/DiagnosticArray (header.frame_id empty).
+
+    Parameters
+    ----------
+    stamp : (int, int)
+        ``header.stamp`` as (sec, nanosec).
+    statuses : sequence of (int, str, str, str, sequence of (str, str))
+        Each DiagnosticStatus: level, name, message, hardware_id and its
+        values as (key, value).
+
+    Returns
+    -------
+    bytes
+    """
+    writer = _Writer()
+    writer.time(*stamp)
+    writer.string('')
+    writer.uint32(len(statuses))
+    for level, name, message, hardware_id, values in statuses:
+        writer.put(bytes((level,)))
+        for text in (name, message, hardware_id):
+            writer.string(text)
+        writer.uint32(len(values))
+        for key, value in values:
+            writer.string(key)
+            writer.string(value)
     return writer.message()
 
 
@@ -160,15 +194,14 @@ def path(stamp, frame_id, seconds, nanoseconds, poses):
     writer.time(seconds[0], nanoseconds[0])
     writer.string(frame_id)
     writer.put(np.ascontiguousarray(poses[0], '<f8').tobytes(), 8)
-    doubles = 12 + len(frame) + -(12 + len(frame)) % 8
-    layout = np.dtype({'names': ['sec', 'nanosec', 'length', 'frame_id', 'pose'],
-                       'formats': ['<i4', '<u4', '<u4', ('u1', len(frame)), ('<f8', 7)],
-                       'offsets': [0, 4, 8, 12, doubles], 'itemsize': doubles + 56})
-    rest = np.zeros(count - 1, layout)
-    rest['sec'] = seconds[1:]
-    rest['nanosec'] = nanoseconds[1:]
-    rest['length'] = len(frame)
-    rest['frame_id'] = np.frombuffer(frame, np.uint8)
-    rest['pose'] = poses[1:]
+    # Each later pose: sec, nanosec, the frame_id's length and bytes, padding to 8, 7 doubles.
+    doubles = (12 + len(frame) + 7) // 8            # where the pose starts, in doubles
+    rest = np.zeros((count - 1, doubles + 7))
+    rest.view('<i4')[:, 0] = seconds[1:]
+    words = rest.view('<u4')
+    words[:, 1] = nanoseconds[1:]
+    words[:, 2] = len(frame)
+    rest.view(np.uint8)[:, 12:12 + len(frame)] = np.frombuffer(frame, np.uint8)
+    rest[:, doubles:] = poses[1:]
     writer.put(memoryview(rest).cast('B'), 8)
     return writer.message()

@@ -1,7 +1,8 @@
 """ClimbSolution <-> ROS messages, and the ~/plan request and reason formats. Pure functions.
 
-The two topics are written as CDR bytes (``cdr``), the bytes rclpy would
-serialise from message objects (but for zeroed padding), at array speed.
+The node's topics are written as CDR bytes (``cdr``), the bytes rclpy would
+serialise from message objects (but for zeroed padding): the two plan topics at
+array speed, /diagnostics without building a message object per request.
 
 ``~/trajectory`` (std_msgs/Float64MultiArray), row-major, data_offset 0::
 
@@ -319,13 +320,27 @@ class PlannerHealth:
                               'solve_time [s]': f'{solution.solve_time_s:.6f}',
                               'gamma(0) [rad]': repr(float(solution.gamma[0]))})
 
-    def status(self, name, hardware_id):
-        """Return the DiagnosticStatus ``name`` (e.g. '<node name>: planner')."""
+    def fields(self, name, hardware_id):
+        """Return the DiagnosticStatus ``name`` as (level, name, message, hardware_id, values).
+
+        ``level`` is an int, ``values`` a list of (key, value): what
+        ``diagnostics_bytes`` writes and ``status`` builds.
+        """
         values = {'plans served': str(self.served), 'plans refused': str(self.refused),
                   **self.plan, **self.last}
-        return DiagnosticStatus(level=self.level, name=name, message=self.message,
+        return self.level[0], name, self.message, hardware_id, list(values.items())
+
+    def status(self, name, hardware_id):
+        """Return the DiagnosticStatus ``name`` (e.g. '<node name>: planner') as a message."""
+        level, name, message, hardware_id, values = self.fields(name, hardware_id)
+        return DiagnosticStatus(level=bytes((level,)), name=name, message=message,
                                 hardware_id=hardware_id,
-                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
+                                values=[KeyValue(key=k, value=v) for k, v in values])
+
+
+def diagnostics_bytes(stamp, statuses):
+    """Return a CDR diagnostic_msgs/DiagnosticArray of ``PlannerHealth.fields`` tuples."""
+    return cdr.diagnostic_array((stamp.sec, stamp.nanosec), statuses)
 
 
 def _with_unit(name):

@@ -16,10 +16,12 @@ them already latched.
 """
 
 import contextlib
+import ctypes
 import os
 import sys
 import threading
 import traceback
+from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
@@ -103,6 +105,41 @@ STOP_TIMEOUT = 1.5
 DIAGNOSTICS_PERIOD = 1.0
 
 
+#: glibc malloc settings of the node's process, as (mallopt parameter, value):
+#: M_MMAP_THRESHOLD, blocks up to 32 MiB come from the heap, not from mmap; and
+#: M_TRIM_THRESHOLD, up to 64 MiB of freed heap stay in the process.
+MALLOC_SETTINGS = ((-3, 32 << 20), (-1, 64 << 20))
+
+
+def keep_freed_memory():
+    """Let the arrays a plan frees serve the next plan; True if glibc took the settings.
+
+    By default glibc gives a freed block above 128 KiB back to the system (and
+    trims the heap), so the next plan's arrays page-fault in afresh: measured
+    740 page faults a plan with a full-resolution ~/path, which cost its
+    path_bytes half its time and slowed the solve. With MALLOC_SETTINGS a
+    steady stream of plans up to N ~ 10^5 reuses the same memory (0 faults); a
+    bigger plan's arrays still come from mmap and go back. Process-wide: the
+    node calls it for its own process; the library never does.
+    """
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):        # not glibc
+        return False
+    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+    return all([mallopt(parameter, value) == 1 for parameter, value in MALLOC_SETTINGS])
+
+
+class _Settings(NamedTuple):
+    """The node's parameters as a plan uses them."""
+
+    solver: dict                    # solve_climb keywords (SOLVER_PARAMETERS)
+    aircraft: AircraftParameters
+    frame_id: str
+    path_max_poses: int
+    warm_start: bool
+
+
 class _Closing(Exception):
     """The node is stopping: a callback that has not started does nothing."""
 
@@ -123,6 +160,9 @@ class ClimbPlannerNode(Node):
                                            qos_overriding_options=overrides)
         # After every declaration: from here on a name not yet declared is an error.
         self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._parameters_changed)
+        self._changes = 0               # parameter changes so far
+        self._settings = None           # (changes, _Settings) as read after that many
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._health = messages.PlannerHealth()
         self._health_lock = threading.Lock()
@@ -141,6 +181,25 @@ class ClimbPlannerNode(Node):
                           callback_group=MutuallyExclusiveCallbackGroup(),
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
+
+    def _parameters_changed(self, parameters):
+        """Count a change of parameters: the next plan reads them again."""
+        self._changes += 1
+
+    def _current_settings(self):
+        """Return the _Settings of the parameters, read again only after they changed.
+
+        (Reading them costs ~50 us a plan.) A change while they are read bumps
+        the count again, so the next plan reads them afresh.
+        """
+        changes = self._changes
+        if self._settings is None or self._settings[0] != changes:
+            self._settings = (changes, _Settings(
+                {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS},
+                self._aircraft(), self.get_parameter('frame_id').value,
+                self.get_parameter('path_max_poses').value,
+                self.get_parameter('warm_start').value))
+        return self._settings[1]
 
     def _aircraft(self, changes=None):
         """Return the AircraftParameters of the aircraft.* parameters, with ``changes``."""
@@ -217,11 +276,11 @@ class ClimbPlannerNode(Node):
         """Plan; publish only a converged plan; report the outcome on /diagnostics."""
         settings = solution = None
         try:
-            settings = {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS}
-            settings.update(messages.parse_plan_request(request.parameters))
-            aircraft = self._aircraft()
+            current = self._current_settings()
+            settings = {**current.solver, **messages.parse_plan_request(request.parameters)}
+            aircraft = current.aircraft
             guess = None
-            if self.get_parameter('warm_start').value and self._last_plan is not None:
+            if current.warm_start and self._last_plan is not None:
                 last, last_aircraft = self._last_plan
                 if last.scheme == settings['scheme'] and last_aircraft == aircraft:
                     guess = last
@@ -234,8 +293,8 @@ class ClimbPlannerNode(Node):
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
             trajectory = messages.trajectory_bytes(solution)
-            path = messages.path_bytes(solution, stamp, self.get_parameter('frame_id').value,
-                                       self.get_parameter('path_max_poses').value)
+            path = messages.path_bytes(solution, stamp, current.frame_id,
+                                       current.path_max_poses)
         except messages.RequestError as error:
             self._record(None, None, None)
             return self._answer(response, False, f'invalid request: {error}')
@@ -273,10 +332,10 @@ class ClimbPlannerNode(Node):
         """
         try:
             with self._health_lock:
-                array = DiagnosticArray(status=[self._health.status(
-                    f'{self.get_name()}: planner', self.get_fully_qualified_name())])
-                array.header.stamp = self.get_clock().now().to_msg()
-                self._diagnostics.publish(array)
+                self._diagnostics.publish(messages.diagnostics_bytes(
+                    self.get_clock().now().to_msg(),
+                    [self._health.fields(f'{self.get_name()}: planner',
+                                         self.get_fully_qualified_name())]))
         except Exception:
             self.get_logger().error(traceback.format_exc())
 
@@ -347,6 +406,7 @@ def main(args=None, signals=None):
     on a signal only wakes ``serve``, which stops the node in order.
     """
     signals = signals or StopSignals()
+    keep_freed_memory()
     try:
         precompile()
     except KeyboardInterrupt:       # a signal during start-up

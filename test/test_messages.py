@@ -4,6 +4,7 @@ import math
 
 from builtin_interfaces.msg import Time
 from climb_planner import ClimbSolution, ClimbStatus, messages, solve_climb
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
@@ -190,7 +191,6 @@ def test_the_last_pose_is_the_final_state_in_metres(solution):
 
 
 def test_health_levels_and_values(solution):
-    from diagnostic_msgs.msg import DiagnosticStatus
     health = messages.PlannerHealth()
     status = health.status('climb_planner: planner', '/climb_planner')
     assert (status.level, status.message) == (DiagnosticStatus.OK, 'no plan yet')
@@ -269,3 +269,29 @@ def test_path_bytes_decimated_and_full(samples, max_poses):
     stamp = Time(sec=12, nanosec=345)
     reference = references.path_message(s.t, s.h, s.gamma, s.x, stamp, 'map', max_poses)
     assert_same_cdr(messages.path_bytes(s, stamp, 'map', max_poses), reference)
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
+    """Every level, string lengths 0-40 (each alignment), 0 to 30 values."""
+    rng = np.random.default_rng(seed)
+    text = 'abcdefghij' * 4
+
+    def word():
+        return text[:rng.integers(0, 41)]
+    health = messages.PlannerHealth()
+    health.record({'target_altitude': 35000.0, 'nodes': 2500}, solution,
+                  (seed + 1, Time(sec=5, nanosec=7)))
+    statuses = [health.fields('climb_planner: planner', '/climb_planner')]
+    statuses += [(int(rng.integers(0, 4)), word(), word(), word(),
+                  [(word(), word()) for _ in range(rng.integers(0, 31))])
+                 for _ in range(rng.integers(0, 4))]
+    stamp = Time(sec=1_797_000_000 + seed, nanosec=999_999_999 - seed)
+    reference = DiagnosticArray(status=[
+        DiagnosticStatus(level=bytes((level,)), name=name, message=message,
+                         hardware_id=hardware_id,
+                         values=[KeyValue(key=k, value=v) for k, v in values])
+        for level, name, message, hardware_id, values in statuses])
+    reference.header.stamp = stamp
+    assert reference.status[0] == health.status('climb_planner: planner', '/climb_planner')
+    assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)

@@ -1,5 +1,8 @@
 """The node end to end: its own process, called over Fast DDS on loopback by a test node."""
 
+import subprocess
+import sys
+
 from climb_planner import messages, solve_climb
 from climb_planner.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -325,3 +328,41 @@ def test_use_sim_time_can_be_set_at_runtime_and_takes_effect(planner):
     assert float(stamp) > 1e9                               # wall time again
     unknown = tester.set_parameter(raw_parameter('no_such_thing', BOOL, bool_value=True))
     assert not unknown.successful        # rclpy refuses undeclared names itself
+
+
+FAULTS_SCRIPT = '''
+import resource, sys
+from builtin_interfaces.msg import Time
+from climb_planner import messages, solve_climb
+from climb_planner.node import keep_freed_memory
+
+solution = solve_climb(35000.0, 960.0, 40.0)
+
+
+def faults():
+    """Page faults of 20 plans' messages with a full-resolution path."""
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(20):
+        messages.trajectory_bytes(solution)
+        messages.path_bytes(solution, Time(sec=1), 'map', 10001)
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+
+faults()
+default = faults()
+kept = keep_freed_memory()
+faults()
+print(default, kept, faults())
+'''
+
+
+def test_the_node_process_reuses_the_memory_plans_free():
+    """glibc's default returns a plan's big arrays to the system: faults for every plan."""
+    done = subprocess.run([sys.executable, '-c', FAULTS_SCRIPT], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    default, kept, faults = done.stdout.split()
+    if kept != 'True':
+        pytest.skip('not glibc: mallopt is not there')
+    assert int(default) > 20 * 100                  # > 100 page faults a plan by default
+    assert int(faults) < 20                         # under one a plan
