@@ -57,8 +57,9 @@ class _Writer:
 
     def string(self, text):
         data = text.encode() + b'\0'
-        self.uint32(len(data))
-        self.put(data)
+        padding = -self.offset % 4
+        self.parts.append(bytes(padding) + struct.pack('<I', len(data)) + data)
+        self.offset += padding + 4 + len(data)
 
     def message(self):
         return b''.join(self.parts)
