@@ -10,7 +10,8 @@ call`` does (and not /diagnostics). All in one run it prints:
 - the plan overhead (round trip - solve_time_s the node reports), p50 and p99,
   paper case back to back, with the default path and with the full path, and
   its ratio to the floor;
-- a 10^6-node plan: round trip against its solve time;
+- a 10^6-node plan: round trip against its solve time (the first one, which
+  touches its memory for the first time, reported apart);
 - what building the two messages costs in this process (CDR bytes by numpy).
 
 Run: python benchmarks/bench_service.py [--calls 100]
@@ -91,7 +92,9 @@ def series(calls, path_max_poses=None, big=False, topics=True, blocks=10):
             for kept, new in zip(figures['plans'], plans(client, paper, calls // blocks)):
                 kept += new
         if big:
-            figures['big'] = plans(client, plan_request({**PAPER, 'nodes': 1_000_000}), 5)
+            big = plan_request({**PAPER, 'nodes': 1_000_000})
+            figures['first big'] = plans(client, big, 1)    # the first touch of its memory
+            figures['big'] = plans(client, big, 7)
     return figures
 
 
@@ -130,8 +133,10 @@ def main():
         line('overhead = round trip - solve', overhead)
         print(f'  {"overhead p50 / floor p50":38s} '
               f'{percentile(overhead, 50) / percentile(figures["floor"], 50):8.2f}x')
+    (first_round_trip,), (first_solve,) = default['first big']
+    print(' N = 1000000 (40 MB trajectory), the first plan that size: round trip '
+          f'{first_round_trip * 1e3:.0f} ms, solve {first_solve * 1e3:.0f} ms; then 7 calls')
     round_trips, solves = default['big']
-    print(' N = 1000000 (40 MB trajectory), 5 calls')
     line('round trip', round_trips)
     line('solve (node)', solves)
     print(f'  {"round trip / solve (medians)":38s} '

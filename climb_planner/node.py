@@ -12,7 +12,8 @@ request).
 
 A plan publishes ~/trajectory and ~/path, then answers: both are written as
 CDR bytes by numpy (``cdr``), so a subscriber that reacts to the answer finds
-them already latched.
+them already latched; /diagnostics too. The parameters are read once after
+each change, not in every plan.
 """
 
 import contextlib
