@@ -128,7 +128,8 @@ def keep_freed_memory():
     except (OSError, AttributeError):        # not glibc
         return False
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
-    return all([mallopt(parameter, value) == 1 for parameter, value in MALLOC_SETTINGS])
+    taken = [mallopt(parameter, value) for parameter, value in MALLOC_SETTINGS]   # each one
+    return taken == [1] * len(MALLOC_SETTINGS)
 
 
 class _Settings(NamedTuple):

@@ -357,7 +357,7 @@ print(default, kept, faults())
 
 
 def test_the_node_process_reuses_the_memory_plans_free():
-    """glibc's default returns a plan's big arrays to the system: faults for every plan."""
+    """By default glibc gives a plan's big arrays back to the system: faults in every plan."""
     done = subprocess.run([sys.executable, '-c', FAULTS_SCRIPT], capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
