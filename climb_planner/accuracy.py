@@ -19,8 +19,7 @@ estimate still exceeds ``accuracy``.
 
 import math
 
-import numpy as np
-
+from ._jit import kernel
 from .guess import resample
 
 #: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4).
@@ -32,18 +31,6 @@ ACCURACY_ROUNDS = 3
 #: Points of the Lagrange interpolation of the plan at the companion's times
 #: when they are not samples of the plan (degree 5: exact to O(d^6)).
 INTERPOLATION_POINTS = 6
-
-
-def at_companion_times(u, nodes):
-    """Return the plan u (4, N + 1) at the times of a grid of ``nodes`` steps, same horizon.
-
-    Samples of u when N is a multiple of ``nodes``; otherwise Lagrange
-    interpolation through the INTERPOLATION_POINTS samples around each time.
-    """
-    big_n = u.shape[1] - 1
-    if big_n % nodes == 0:
-        return u[:, ::big_n // nodes]
-    return resample(u, nodes, INTERPOLATION_POINTS)
 
 
 def error_estimate(u, companion, order, update):
@@ -63,10 +50,33 @@ def error_estimate(u, companion, order, update):
     if companion is None:
         return math.nan
     coarse_nodes, coarse = companion
-    ratio = (u.shape[1] - 1) / coarse_nodes
-    difference = np.abs(at_companion_times(u, coarse_nodes) - coarse).max(axis=1)
-    scale = 1.0 + np.abs(u).max(axis=1)
-    return float((difference / scale).max()) / (ratio ** order - 1.0) + update
+    big_n = u.shape[1] - 1
+    # The plan at the companion's times: its samples when M divides N (every
+    # stride-th), otherwise its Lagrange interpolation through
+    # INTERPOLATION_POINTS samples around each time.
+    stride = big_n // coarse_nodes if big_n % coarse_nodes == 0 else 0
+    at = coarse if stride else resample(u, coarse_nodes, INTERPOLATION_POINTS)
+    return (_relative_difference(u, coarse, at, stride)
+            / ((big_n / coarse_nodes) ** order - 1.0) + update)
+
+
+@kernel
+def _relative_difference(u, coarse, at, stride):
+    """``max_k max_j |u_k(t_j) - coarse[k, j]| / (1 + max_n |u[k, n]|)``.
+
+    u_k(t_j) is ``u[k, j * stride]``, or ``at[k, j]`` when ``stride`` is 0.
+    """
+    largest = 0.0
+    for k in range(4):
+        size = 0.0
+        for n in range(u.shape[1]):
+            size = max(size, abs(u[k, n]))
+        difference = 0.0
+        for j in range(coarse.shape[1]):
+            value = u[k, j * stride] if stride else at[k, j]
+            difference = max(difference, abs(value - coarse[k, j]))
+        largest = max(largest, difference / (1.0 + size))
+    return largest
 
 
 def nodes_for(accuracy, nodes, estimate, order):

@@ -15,7 +15,7 @@ import numpy as np
 from ._jit import kernel
 from .newton import run_newton
 from .result import ClimbStatus
-from .schemes import EULER, ORDERS, RK4
+from .schemes import EULER, ORDERS, RK4, uniform_grid
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
 #: first pivot of the sweep (d V cos gamma) vanishes.
@@ -46,7 +46,7 @@ def straight_line_guess(target_altitude, initial_speed, horizon, initial_altitud
         ``V0 sin(gamma) = (h_f - h0) / t_f`` (clipped to +-GUESS_MAX_GAMMA);
         V = V0; x advancing at V0 cos(gamma).
     """
-    s = np.linspace(0.0, 1.0, nodes + 1)
+    s = uniform_grid(1.0, nodes)
     climb_sine = (target_altitude - initial_altitude) / (initial_speed * horizon)
     gamma = math.asin(max(-math.sin(GUESS_MAX_GAMMA), min(math.sin(GUESS_MAX_GAMMA), climb_sine)))
     u = np.empty((4, nodes + 1))
@@ -160,11 +160,21 @@ def resample(u, nodes, points=2):
     ndarray, shape (4, nodes + 1)
     """
     result = np.empty((len(u), nodes + 1))
+    if isinstance(u, np.ndarray) and u.flags.c_contiguous and u.flags.writeable:
+        _interpolate_rows(u, result, points)        # the solver's own grids: one call
+        return result
     for k, row in enumerate(u):
         # The kernel takes writable rows (one specialisation): copy a read-only one
         # (a plan rebuilt from message bytes), which only a library caller passes.
         _interpolate(row if row.flags.writeable else row.copy(), result[k], points)
     return result
+
+
+@kernel
+def _interpolate_rows(u, out, points):
+    """``_interpolate`` each row of u into the same row of out."""
+    for k in range(u.shape[0]):
+        _interpolate(u[k], out[k], points)
 
 
 @kernel
@@ -220,7 +230,7 @@ def warm_start(problem, previous, nodes):
     """
     u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes,
                  GUESS_POINTS[problem.scheme])
-    s = np.linspace(0.0, 1.0, nodes + 1)
+    s = uniform_grid(1.0, nodes)
     u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
     u[2] += problem.speed - u[2, 0]
     u[3] += problem.x0 - u[3, 0]

@@ -281,13 +281,14 @@ def run_newton(problem, u, contraction):
     -------
     Outcome
     """
-    nodes = u.shape[1] - 1
+    samples = u.shape[1]
     history = np.empty(problem.max_iterations + 2)
+    work = np.empty((3, samples, 4))        # m, z and (reshaped) the previous iterate
     status, iterations, residual, update, count, step = _newton(
-        problem.scheme, u, problem.horizon / nodes, problem.constants, problem.altitude,
-        problem.speed, problem.x0, problem.target, problem.tolerance, problem.residual_tolerance,
-        problem.max_iterations, np.empty((nodes + 1, 4)), np.empty((nodes + 1, 4)),
-        np.empty_like(u), history, contraction)
+        problem.scheme, u, problem.horizon / (samples - 1), problem.constants,
+        problem.altitude, problem.speed, problem.x0, problem.target, problem.tolerance,
+        problem.residual_tolerance, problem.max_iterations, work[0], work[1],
+        work[2].reshape(4, samples), history, contraction)
     return Outcome(_STATUSES[status], int(iterations), float(residual), float(update),
                    tuple(history[:count].tolist()), int(step))
 

@@ -11,9 +11,10 @@ import numbers
 
 def real(name, value):
     """Return ``value`` as a finite float."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{name} must be a real number, got {value!r}')
-    value = float(value)
+    if type(value) is not float:        # a float needs no check of its type's ABCs
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f'{name} must be a real number, got {value!r}')
+        value = float(value)
     if not math.isfinite(value):
         raise ValueError(f'{name} must be finite, got {value!r}')
     return value
@@ -29,7 +30,8 @@ def positive(name, value):
 
 def integer(name, value, low, high):
     """Return ``value`` as an int in [low, high]."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+    if type(value) is not int and (isinstance(value, bool)
+                                   or not isinstance(value, numbers.Integral)):
         raise ValueError(f'{name} must be an integer, got {value!r}')
     if not low <= value <= high:
         raise ValueError(f'{name} must be in [{low}, {high}], got {value!r}')

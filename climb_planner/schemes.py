@@ -20,6 +20,17 @@ import numpy as np
 from ._jit import kernel
 from .model import rhs_and_jacobian
 
+def uniform_grid(end, nodes):
+    """Return the ``nodes + 1`` times j end / nodes: ``np.linspace(0, end, nodes + 1)`` bit for bit.
+
+    (linspace computes the same products and sets the last to ``end``, at three
+    times the cost: a few microseconds a call, several calls a small solve.)
+    """
+    grid = np.arange(nodes + 1) * (end / nodes)
+    grid[-1] = end
+    return grid
+
+
 #: Kernel codes of the schemes, and their orders of accuracy.
 EULER, RK4 = 0, 1
 SCHEMES = {'euler': EULER, 'rk4': RK4}

@@ -25,7 +25,7 @@ from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import highest_reachable
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
-from .schemes import ORDERS, SCHEMES
+from .schemes import ORDERS, SCHEMES, uniform_grid
 
 
 class _Plan(NamedTuple):
@@ -209,7 +209,7 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan,
         nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy)
     return ClimbSolution(
-        t=np.linspace(0.0, problem.horizon, u.shape[1]), h=u[0], gamma=u[1], V=u[2], x=u[3],
+        t=uniform_grid(problem.horizon, u.shape[1] - 1), h=u[0], gamma=u[1], V=u[2], x=u[3],
         converged=status is ClimbStatus.CONVERGED, status=status, message=message,
         iterations=iterations, residual=residual, update=update,
         residual_history=history, solve_time_s=time.perf_counter() - started,

@@ -1,8 +1,24 @@
-"""Resampling between grids: linear against numpy.interp, cubic and quintic exact."""
+"""Time grids and resampling between them: linear against numpy.interp, cubic and quintic exact."""
 
 from climb_planner.guess import resample
+from climb_planner.schemes import uniform_grid
 import numpy as np
 import pytest
+
+
+@pytest.mark.parametrize('nodes', [1, 2, 3, 7, 8, 16, 64, 777, 10_000, 99_999, 1_000_000])
+def test_uniform_grid_is_linspace_bit_for_bit(nodes):
+    for end in (1.0, 40.0, 0.1, 123.456, 1e-3, 7e5):
+        assert np.array_equal(uniform_grid(end, nodes), np.linspace(0.0, end, nodes + 1))
+
+
+def test_a_read_only_plan_resamples_like_a_writable_one():
+    u = np.random.default_rng(5).normal(size=(4, 101))
+    rows = tuple(row.copy() for row in u)
+    for row in rows:
+        row.flags.writeable = False
+    for points in (2, 4, 6):
+        np.testing.assert_array_equal(resample(rows, 37, points), resample(u, 37, points))
 
 
 @pytest.mark.parametrize('coarse, fine', [(1250, 10000), (7, 777), (100, 13), (3, 40), (1, 9)])
