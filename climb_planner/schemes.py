@@ -20,8 +20,9 @@ import numpy as np
 from ._jit import kernel
 from .model import rhs_and_jacobian
 
+
 def uniform_grid(end, nodes):
-    """Return the ``nodes + 1`` times j end / nodes: ``np.linspace(0, end, nodes + 1)`` bit for bit.
+    """Return the times j end / nodes, j = 0..nodes: ``np.linspace(0, end, nodes + 1)`` exactly.
 
     (linspace computes the same products and sets the last to ``end``, at three
     times the cost: a few microseconds a call, several calls a small solve.)
