@@ -87,14 +87,15 @@ def series(calls, path_max_poses=None, big=False, topics=True, blocks=10):
         paper = plan_request(PAPER)
         plans(client, paper, 5)                                      # warm-up
         figures = {'floor': [], 'plans': ([], [])}
+        blocks = max(1, min(blocks, calls))         # --calls below 10 still measures
         for _ in range(blocks):
             figures['floor'] += floor(client, calls // blocks)
             for kept, new in zip(figures['plans'], plans(client, paper, calls // blocks)):
                 kept += new
         if big:
-            big = plan_request({**PAPER, 'nodes': 1_000_000})
-            figures['first big'] = plans(client, big, 1)    # the first touch of its memory
-            figures['big'] = plans(client, big, 7)
+            request = plan_request({**PAPER, 'nodes': 1_000_000})
+            figures['first big'] = plans(client, request, 1)    # the first touch of its memory
+            figures['big'] = plans(client, request, 7)
     return figures
 
 
