@@ -112,9 +112,9 @@ AIRCRAFT_DESCRIPTIONS = {
 }
 
 
-@kernel
-def rhs_and_jacobian(h, gamma, V, constants, f, jac, with_jacobian):
-    """Evaluate f(u) and, when asked, df/du at one state.
+@kernel(inline=True)
+def rhs_and_jacobian(h, gamma, V, constants):
+    """Return f(u) and df/du at one state.
 
     Parameters
     ----------
@@ -123,12 +123,14 @@ def rhs_and_jacobian(h, gamma, V, constants, f, jac, with_jacobian):
         depend on x).
     constants : ndarray, shape (6,)
         ``AircraftParameters.kernel_constants()``.
-    f : ndarray, shape (4,)
-        Output: (h', gamma', V', x').
-    jac : ndarray, shape (4, 4)
-        Output when ``with_jacobian``: ``jac[k, j] = d f_k / d u_j``.
-    with_jacobian : bool
-        False to evaluate f only (a residual check needs no more).
+
+    Returns
+    -------
+    (tuple, tuple)
+        ``f = (h', gamma', V', x')`` and ``jac``, the rows of df/du over the
+        columns h, gamma, V: ``jac[k][j] = d f_k / d u_j``; the x column is
+        zero. Tuples, inlined: the compiled callers keep them in registers,
+        and one that uses only f does not compute the Jacobian.
     """
     drag_k, lift_k, inv_b9, g, sin_e3, cos_e3 = (
         constants[0], constants[1], constants[2], constants[3], constants[4], constants[5])
@@ -140,43 +142,30 @@ def rhs_and_jacobian(h, gamma, V, constants, f, jac, with_jacobian):
     lift = lift_k * rho_v2          # L / m_f
     thrust = drag + g * sin_g       # T / m_f
     f2 = (thrust * sin_e3 + lift) * inv_v - g * cos_g * inv_v
-    f[0] = V * sin_g
-    f[1] = f2
-    f[2] = thrust * cos_e3 - drag - g * sin_g
-    f[3] = V * cos_g
-    if not with_jacobian:
-        return
+    f = (V * sin_g, f2, thrust * cos_e3 - drag - g * sin_g, V * cos_g)
 
     # d/dh and d/dV of D and L (both are proportional to exp(-h/B9) V^2).
     drag_h = -drag * inv_b9
     lift_h = -lift * inv_b9
     drag_v = 2.0 * drag * inv_v
     lift_v = 2.0 * lift * inv_v
-    jac[0, 0] = 0.0
-    jac[0, 1] = V * cos_g
-    jac[0, 2] = sin_g
-    jac[0, 3] = 0.0
-    jac[1, 0] = (drag_h * sin_e3 + lift_h) * inv_v
-    jac[1, 1] = g * (cos_g * sin_e3 + sin_g) * inv_v
-    jac[1, 2] = (drag_v * sin_e3 + lift_v - f2) * inv_v
-    jac[1, 3] = 0.0
-    jac[2, 0] = drag_h * (cos_e3 - 1.0)
-    jac[2, 1] = g * cos_g * (cos_e3 - 1.0)
-    jac[2, 2] = drag_v * (cos_e3 - 1.0)
-    jac[2, 3] = 0.0
-    jac[3, 0] = 0.0
-    jac[3, 1] = -V * sin_g
-    jac[3, 2] = cos_g
-    jac[3, 3] = 0.0
+    jac = ((0.0, V * cos_g, sin_g),
+           ((drag_h * sin_e3 + lift_h) * inv_v, g * (cos_g * sin_e3 + sin_g) * inv_v,
+            (drag_v * sin_e3 + lift_v - f2) * inv_v),
+           (drag_h * (cos_e3 - 1.0), g * cos_g * (cos_e3 - 1.0), drag_v * (cos_e3 - 1.0)),
+           (0.0, -V * sin_g, cos_g))
+    return f, jac
 
 
 @kernel
 def _evaluate_all(u, constants, f, jac):
-    f_n = np.empty(4)
     for n in range(u.shape[1]):
-        rhs_and_jacobian(u[0, n], u[1, n], u[2, n], constants, f_n, jac[n], True)
+        f_n, jac_n = rhs_and_jacobian(u[0, n], u[1, n], u[2, n], constants)
         for k in range(4):
             f[k, n] = f_n[k]
+            for j in range(3):
+                jac[n, k, j] = jac_n[k][j]
+            jac[n, k, 3] = 0.0
 
 
 def evaluate(u, aircraft=PAPER_AIRCRAFT):

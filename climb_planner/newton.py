@@ -105,7 +105,6 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
-    scratch = np.empty((4, 4, 4))
     for k in range(4):
         residual[k] = 0.0
         size[k] = abs(u[k, big_n])
@@ -115,7 +114,7 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
             size[k] = max(size[k], abs(u_n[k]))
         if not (u_n[2] > 0.0 and math.isfinite(u_n[0] + u_n[1] + u_n[2] + u_n[3])):
             return _INVALID, n, math.inf
-        step(u_n, d, constants, phi, a, g, linearise, scratch)
+        step(u_n, d, constants, phi, a, g, linearise)
         for k in range(4):
             residual[k] = max(residual[k], abs(u[k, n + 1] - phi[k]))
         if linearise and not forward_step(n, a, g, h0, v0, x0, m, z):

@@ -40,15 +40,18 @@ ORDERS = {EULER: 1, RK4: 4}
 
 @kernel
 def _finish(u_n, increment, a, g):
-    """Turn the increment and ``a = A - I`` into Phi - u (kept), A and g."""
+    """Turn the increment Phi - u and the h, gamma, V columns of ``a = A - I`` into A and g.
+
+    (A's x column is that of the identity: f does not depend on x.)
+    """
     for k in range(4):
-        g[k] = increment[k] - (a[k, 0] * u_n[0] + a[k, 1] * u_n[1]
-                               + a[k, 2] * u_n[2] + a[k, 3] * u_n[3])
+        g[k] = increment[k] - (a[k, 0] * u_n[0] + a[k, 1] * u_n[1] + a[k, 2] * u_n[2])
+        a[k, 3] = 0.0
         a[k, k] += 1.0
 
 
 @kernel(inline=True)
-def euler_step(u_n, d, constants, phi, a, g, linearise, scratch):
+def euler_step(u_n, d, constants, phi, a, g, linearise):
     """Evaluate the forward-Euler step map and its affine linearisation at u_n.
 
     Parameters
@@ -65,64 +68,74 @@ def euler_step(u_n, d, constants, phi, a, g, linearise, scratch):
         Output when ``linearise``: A_n and g_n.
     linearise : bool
         False to evaluate Phi only.
-    scratch : ndarray, shape (4, 4, 4)
-        Work space.
     """
-    f = scratch[0, 0]
-    jac = scratch[1]
-    rhs_and_jacobian(u_n[0], u_n[1], u_n[2], constants, f, jac, linearise)
+    f, jac = rhs_and_jacobian(u_n[0], u_n[1], u_n[2], constants)
+    increment = _scaled(d, f)               # d f
     for k in range(4):
-        f[k] *= d                   # the increment d f
-        phi[k] = u_n[k] + f[k]
+        phi[k] = u_n[k] + increment[k]
     if not linearise:
         return
     for k in range(4):
-        for j in range(4):
-            a[k, j] = d * jac[k, j]
-    _finish(u_n, f, a, g)
+        for j in range(3):
+            a[k, j] = d * jac[k][j]
+    _finish(u_n, increment, a, g)
+
+
+@kernel
+def _scaled(s, x):
+    """s x for a 4-tuple x."""
+    return (s * x[0], s * x[1], s * x[2], s * x[3])
+
+
+@kernel
+def _add_scaled(x, s, y):
+    """x + s y for 4-tuples x, y."""
+    return (x[0] + s * y[0], x[1] + s * y[1], x[2] + s * y[2], x[3] + s * y[3])
+
+
+@kernel
+def _chain_row(row, dk, c_d):
+    """One row of ``J (I + c_d dk)`` over the columns h, gamma, V (``row``: J's row)."""
+    return (row[0] + c_d * (row[0] * dk[0][0] + row[1] * dk[1][0] + row[2] * dk[2][0]),
+            row[1] + c_d * (row[0] * dk[0][1] + row[1] * dk[1][1] + row[2] * dk[2][1]),
+            row[2] + c_d * (row[0] * dk[0][2] + row[1] * dk[1][2] + row[2] * dk[2][2]))
+
+
+@kernel
+def _chain(jac, dk, c_d):
+    """``jac (I + c_d dk)``: the chain rule through one RK4 stage (rows as ``jac``).
+
+    f does not depend on x, so neither does any stage: only the h, gamma and V
+    rows of dk enter, and the x column of the result is zero.
+    """
+    return (_chain_row(jac[0], dk, c_d), _chain_row(jac[1], dk, c_d),
+            _chain_row(jac[2], dk, c_d), _chain_row(jac[3], dk, c_d))
 
 
 @kernel(inline=True)
-def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
+def rk4_step(u_n, d, constants, phi, a, g, linearise):
     """Evaluate the classical Runge-Kutta step map and its exact linearisation at u_n.
 
     Phi(u) = u + d (k1 + 2 k2 + 2 k3 + k4) / 6 with k1 = f(u), k2 = f(u + d k1 / 2),
     k3 = f(u + d k2 / 2), k4 = f(u + d k3); dPhi/du follows the stages:
     dk_i = J(stage_i) (I + c_i d dk_{i-1}). Parameters as for ``euler_step``.
     """
-    stage = scratch[0, 0]
-    k_i = scratch[0, 1]
-    increment = scratch[0, 2]
-    jac = scratch[1]
-    dk = scratch[2]                 # d k_i / du of the stage just done
-    dk_next = scratch[3]
-    for k in range(4):
-        stage[k] = u_n[k]
-        increment[k] = 0.0
+    stage = (u_n[0], u_n[1], u_n[2])        # h, gamma, V of the stage (f ignores x)
+    increment = (0.0, 0.0, 0.0, 0.0)
+    none = (0.0, 0.0, 0.0)
+    dk = (none, none, none, none)           # d k_i / du of the stage just done
     for i in range(4):
         weight = d / 6.0 if i == 0 or i == 3 else d / 3.0
-        rhs_and_jacobian(stage[0], stage[1], stage[2], constants, k_i, jac, linearise)
+        k_i, jac = rhs_and_jacobian(stage[0], stage[1], stage[2], constants)
         if linearise:
-            if i == 0:
-                for k in range(4):
-                    for j in range(4):
-                        dk_next[k, j] = jac[k, j]
-            else:
-                # dk_next = jac (I + c d dk), c d the stage's step from u_n.
-                c_d = d if i == 3 else 0.5 * d
-                for k in range(4):
-                    for j in range(4):
-                        dk_next[k, j] = jac[k, j] + c_d * (
-                            jac[k, 0] * dk[0, j] + jac[k, 1] * dk[1, j]
-                            + jac[k, 2] * dk[2, j] + jac[k, 3] * dk[3, j])
+            # dk_i = J (I + c d dk_{i-1}), c d the stage's step from u_n.
+            dk = jac if i == 0 else _chain(jac, dk, d if i == 3 else 0.5 * d)
             for k in range(4):
-                for j in range(4):
-                    a[k, j] = (0.0 if i == 0 else a[k, j]) + weight * dk_next[k, j]
-                    dk[k, j] = dk_next[k, j]
+                for j in range(3):
+                    a[k, j] = (0.0 if i == 0 else a[k, j]) + weight * dk[k][j]
+        increment = _add_scaled(increment, weight, k_i)
         c_next = 0.5 * d if i < 2 else d
-        for k in range(4):
-            increment[k] += weight * k_i[k]
-            stage[k] = u_n[k] + c_next * k_i[k]
+        stage = (u_n[0] + c_next * k_i[0], u_n[1] + c_next * k_i[1], u_n[2] + c_next * k_i[2])
     for k in range(4):
         phi[k] = u_n[k] + increment[k]
     if linearise:
@@ -139,9 +152,8 @@ def _march(step, gamma0, h0, v0, x0, d, nodes, constants):
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
-    scratch = np.empty((4, 4, 4))
     for _ in range(nodes):
-        step(u_n, d, constants, phi, a, g, False, scratch)
+        step(u_n, d, constants, phi, a, g, False)
         if not (phi[2] > 0.0 and math.isfinite(phi[0] + phi[1] + phi[2])):
             return -math.inf
         for k in range(4):

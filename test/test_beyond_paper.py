@@ -31,7 +31,7 @@ def case_id(case):
 def step_map(step, u, d=0.2):
     """Phi(u), A and g of a scheme's step at one state."""
     phi, a, g = np.empty(4), np.empty((4, 4)), np.empty(4)
-    step(np.asarray(u, dtype=float), d, CONSTANTS, phi, a, g, True, np.empty((4, 4, 4)))
+    step(np.asarray(u, dtype=float), d, CONSTANTS, phi, a, g, True)
     return phi, a, g
 
 
