@@ -83,13 +83,13 @@ def euler_step(u_n, d, constants, phi, a, g, linearise):
 
 @kernel
 def _scaled(s, x):
-    """s x for a 4-tuple x."""
+    """Return s x for a 4-tuple x."""
     return (s * x[0], s * x[1], s * x[2], s * x[3])
 
 
 @kernel
 def _add_scaled(x, s, y):
-    """x + s y for 4-tuples x, y."""
+    """Return x + s y for 4-tuples x, y."""
     return (x[0] + s * y[0], x[1] + s * y[1], x[2] + s * y[2], x[3] + s * y[3])
 
 
