@@ -3,7 +3,11 @@
 Starts ``climb_planner_node`` as a process (twice: default ``path_max_poses``
 and a full-resolution path) and calls it from a client node in this process
 that receives ~/trajectory and ~/path as raw CDR bytes, as ``climb_planner
-call`` does (and not /diagnostics). All in one run it prints:
+call`` does (and not /diagnostics). The client's process keeps the memory it
+frees, as the node's does (``node.keep_freed_memory``, what the README advises
+for a Python subscriber of ~/trajectory): with glibc's defaults each 400 kB
+message it takes costs it ~260 page faults, which cost more than the message
+(``--default-malloc`` measures that). All in one run it prints:
 
 - the floor: the same node's idle ``get_parameters`` round trip (DDS + two
   rclpy executors, no work), measured in blocks alternating with the plans';
@@ -32,6 +36,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)
 from builtin_interfaces.msg import Time  # noqa: E402
 from climb_planner import messages, solve_climb  # noqa: E402
 from climb_planner.client import plan_request  # noqa: E402
+from climb_planner.node import keep_freed_memory  # noqa: E402
 import rclpy  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
 
@@ -108,8 +113,11 @@ def line(label, values, unit=1e3):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--calls', type=int, default=100)
+    parser.add_argument('--default-malloc', action='store_true',
+                        help="the client keeps glibc's malloc settings")
     args = parser.parse_args()
-
+    if not args.default_malloc:
+        keep_freed_memory()
     rclpy.init()
     try:
         default = series(args.calls, big=True)

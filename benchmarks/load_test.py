@@ -104,7 +104,7 @@ def run_load(clients, calls, timeout):
         after = rss_mib(node.process.pid)
         alive = node.process.poll() is None
     finally:
-        node.kill()
+        node.stop()
 
     answered = [r for r in records if r['answered']]
     latencies = [r['latency'] for r in answered]

@@ -79,6 +79,20 @@ class PlannerProcess:
             self.process.kill()
             self.process.wait()
 
+    def stop(self, timeout=20.0):
+        """Stop the node as a terminal does (SIGINT) and wait; kill it only if it hangs.
+
+        A killed node leaves its Fast DDS shared-memory segment in /dev/shm for
+        good (0.5 MB, measured; 1800 files had piled up here): the tests stop
+        every node they start this way, except the ones that test a crash.
+        """
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
 
 class PlannerClient:
     """A test node: calls ~/plan, records ~/trajectory and ~/path, sets parameters."""
@@ -187,7 +201,7 @@ def running_planner(*ros_args, planner='/climb_planner', **client_options):
         client.wait_for_planner()
         yield process, client
     finally:
-        process.kill()
+        process.stop()
         client.close()
 
 

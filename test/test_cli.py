@@ -124,7 +124,7 @@ def test_call_a_running_node(tmp_path):
         assert summary['final'] is None and 'highest reachable ~ 3' in summary['message']
         assert not (tmp_path / 'no.csv').exists() and 'not writing --csv' in failed.stderr
     finally:
-        process.kill()
+        process.stop()
 
 
 def test_call_without_a_node_is_an_environment_problem():

@@ -85,7 +85,7 @@ def test_foreground_node_stops_cleanly(ros, number):
         assert process.wait_for_output('ready'), process.output()
         status, out, err = process.signal(number)
     finally:
-        process.kill()
+        process.stop()
     assert status == 0 and 'Traceback' not in out + err, err
 
 

@@ -190,7 +190,7 @@ def test_restart_under_load(planner):
         samples = {m.layout.dim[1].size for m in client.trajectories}
         assert samples <= {901 + k for k in range(attempt + 1)}, samples
     finally:
-        restarted.kill()
+        restarted.stop()
 
 
 def test_oversized_plan_is_refused_before_solving(planner):
