@@ -4,8 +4,8 @@ Prints, for the paper case (h_f = 35000 ft, V0 = 960 ft/s, t_f = 40 s, N = 10000
 the median wall time of ``solve_climb`` after warm-up and the kernel floor (the
 passes the fine grid cannot avoid: one linearising pass, one back-substitution,
 one residual-only pass); the same Newton with ``scipy.linalg.solve_banded``
-linear steps from the straight line (goal: ours >= 30x faster) and from our
-guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
+linear steps from the straight line (goal: ours >= 30x faster; the two timed
+interleaved, ten of ours to one of it) and from our guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
 context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9``
 (RK4) against solve_bvp (goal >= 20x) and against CasADi's fastest way to
 |gamma(0) error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its
@@ -218,12 +218,16 @@ def main():
     first = solve_climb(**PAPER)
     assert first.converged, first.message
 
-    ours = median_time(lambda: solve_climb(**PAPER), args.repeat)
-    floor = kernel_floor(first, args.repeat)
     guess = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 10000)
     banded_u, banded_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)
-    banded = median_time(lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess),
-                         max(5, args.repeat // 5))
+    # Interleaved, ten of ours to one banded Newton: the machine's speed drifts by
+    # up to 1.5x within a minute, and the goal is their ratio.
+    ours_ten, banded = interleaved(
+        [lambda: [solve_climb(**PAPER) for _ in range(10)],
+         lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)],
+        max(5, args.repeat // 3))
+    ours = ours_ten / 10
+    floor = kernel_floor(first, args.repeat)
     problem = Problem(35000.0, 960.0, 40.0, 0.0, 0.0, 0, PAPER_AIRCRAFT.kernel_constants(),
                       1e-10, 1e-10, 50)
     nested = ladder(problem, 10000, [], np.zeros(1))[0]
