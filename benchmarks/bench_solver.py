@@ -1,20 +1,19 @@
 """Benchmark the sweep-based Newton solver against generic baselines, in one process.
 
-Prints, for the paper case (h_f = 35000 ft, V0 = 960 ft/s, t_f = 40 s, N = 10000):
-the median wall time of ``solve_climb`` after warm-up and the kernel floor (the
-passes the fine grid cannot avoid: one linearising pass, one back-substitution,
-one residual-only pass); the same Newton with ``scipy.linalg.solve_banded``
-linear steps from the straight line (goal: ours >= 30x faster; the two timed
-interleaved, ten of ours to one of it) and from our guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
-context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9``
-(RK4) against solve_bvp (goal >= 20x) and against CasADi's fastest way to
-|gamma(0) error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its
-Newton rootfinder; timed interleaved with ours; goal: ours >= 2x faster;
-``pip install -r benchmarks/requirements.txt``), with the true errors (shooting
-with DOP853, rtol 1e-13); RK4 on 200 steps, its error and observed order; hard
-and unreachable targets; and the cold start (import + ``precompile()``, every
-kernel ready) of a fresh process with an empty kernel cache (compiles) and of a
-second one (loads the cache).
+Prints, for the paper case (h_f = 35000 ft, V0 = 960 ft/s, t_f = 40 s, N = 10000): the
+median wall time of ``solve_climb`` after warm-up and the kernel floor (the passes the
+fine grid cannot avoid: one linearising pass, one back-substitution, one residual-only
+pass); the same Newton with ``scipy.linalg.solve_banded`` linear steps from the straight
+line (goal: ours >= 30x faster; the two timed interleaved, ten of ours to one of it) and
+from our guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
+context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9`` (RK4)
+against solve_bvp (goal >= 20x) and against CasADi's fastest way to |gamma(0) error| <=
+1e-9 (Legendre collocation, degree 4 on 2 intervals, its Newton rootfinder; timed
+interleaved with ours; goal: ours >= 2x faster; ``pip install -r
+benchmarks/requirements.txt``), with the true errors (shooting with DOP853, rtol 1e-13);
+RK4 on 200 steps, its error and observed order; hard and unreachable targets; and the
+cold start (import + ``precompile()``, every kernel ready) of a fresh process with an
+empty kernel cache (compiles) and of a second one (loads the cache).
 
 Run: python benchmarks/bench_solver.py [--repeat 30]
 """
