@@ -122,8 +122,8 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise):
     """
     stage = (u_n[0], u_n[1], u_n[2])        # h, gamma, V of the stage (f ignores x)
     increment = (0.0, 0.0, 0.0, 0.0)
-    none = (0.0, 0.0, 0.0)
-    dk = (none, none, none, none)           # d k_i / du of the stage just done
+    zeros = (0.0, 0.0, 0.0)
+    dk = (zeros, zeros, zeros, zeros)       # d k_i / du of the stage just done
     for i in range(4):
         weight = d / 6.0 if i == 0 or i == 3 else d / 3.0
         k_i, jac = rhs_and_jacobian(stage[0], stage[1], stage[2], constants)

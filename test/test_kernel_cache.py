@@ -59,11 +59,8 @@ def test_every_request_finds_its_kernels_compiled():
     assert {'climb_planner.' + name for name in (
         'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
         'schemes.march_rk4', 'sweep.back_substitute')} <= compiled
-    # One specialisation per kernel, but f and its Jacobian: compiled afresh (empty cache),
-    # the passes call it with ``linearise`` as the literal True or False, two types. Loaded
-    # from the cache, it is not compiled at all (0).
-    assert all(count <= (2 if name.endswith('rhs_and_jacobian') else 1)
-               for name, count in result['before'].items()), result['before']
+    # One specialisation per kernel (0: inlined into its callers, or loaded from the cache).
+    assert all(count <= 1 for count in result['before'].values()), result['before']
 
 
 @needs_numba
