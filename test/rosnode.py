@@ -87,9 +87,8 @@ class PlannerProcess:
         every node they start this way, except the ones that test a crash.
         """
         if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
             try:
-                self.process.wait(timeout=timeout)
+                self.interrupt(timeout)
             except subprocess.TimeoutExpired:
                 self.kill()
 
