@@ -164,7 +164,7 @@ def read_float64_multi_array(data):
     return dims, data_offset, np.frombuffer(view, '<f8', count, 4 + offset)
 
 
-def path(stamp, frame_id, seconds, nanoseconds, poses):
+def path(stamp, frame_id, seconds, nanoseconds, pose):
     """Serialise a nav_msgs/Path whose poses all carry ``frame_id``.
 
     Parameters
@@ -174,8 +174,10 @@ def path(stamp, frame_id, seconds, nanoseconds, poses):
     frame_id : str
     seconds, nanoseconds : ndarray of int, shape (P,)
         Each pose's stamp.
-    poses : ndarray of float64, shape (P, 7)
-        Each pose: position x, y, z, orientation (quaternion) x, y, z, w.
+    pose : sequence of 7 (ndarray of float64, shape (P,), or float)
+        Position x, y, z, orientation (quaternion) x, y, z, w: each an array
+        over the poses or one float for all of them. Written straight into
+        the message's rows (no (P, 7) array in between).
 
     Returns
     -------
@@ -185,7 +187,7 @@ def path(stamp, frame_id, seconds, nanoseconds, poses):
     writer = _Writer()
     writer.time(*stamp)
     writer.string(frame_id)
-    count = len(poses)
+    count = len(seconds)
     writer.uint32(count)
     if count == 0:
         return writer.message()
@@ -194,7 +196,8 @@ def path(stamp, frame_id, seconds, nanoseconds, poses):
     # share one layout and numpy writes them all at once.
     writer.time(seconds[0], nanoseconds[0])
     writer.string(frame_id)
-    writer.put(np.ascontiguousarray(poses[0], '<f8').tobytes(), 8)
+    writer.put(struct.pack('<7d', *[value if isinstance(value, float) else value[0]
+                                    for value in pose]), 8)
     # Each later pose: sec, nanosec, the frame_id's length and bytes, padding to 8, 7 doubles.
     doubles = (12 + len(frame) + 7) // 8            # where the pose starts, in doubles
     rest = np.zeros((count - 1, doubles + 7))
@@ -203,6 +206,10 @@ def path(stamp, frame_id, seconds, nanoseconds, poses):
     words[:, 1] = nanoseconds[1:]
     words[:, 2] = len(frame)
     rest.view(np.uint8)[:, 12:12 + len(frame)] = np.frombuffer(frame, np.uint8)
-    rest[:, doubles:] = poses[1:]
+    for column, value in enumerate(pose, doubles):
+        if not isinstance(value, float):
+            rest[:, column] = value[1:]
+        elif value:
+            rest[:, column] = value
     writer.put(memoryview(rest).cast('B'), 8)
     return writer.message()

@@ -197,18 +197,18 @@ def path_indices(samples, max_poses):
 
 def path_bytes(solution, stamp, frame_id, max_poses):
     """Return the climb as a CDR nav_msgs/Path (see the module docstring for the mapping)."""
-    indices = path_indices(len(solution.t), max_poses)
+    samples = len(solution.t)
+    # Every sample (a slice: views), or the decimated ones (copies).
+    indices = slice(None) if max_poses >= samples else path_indices(samples, max_poses)
     # Pose stamps: stamp + t, to the nanosecond.
     nanoseconds = (stamp.sec * 10 ** 9 + stamp.nanosec
                    + np.rint(solution.t[indices] * 1e9).astype(np.int64))
     half_pitch = 0.5 * solution.gamma[indices]
-    poses = np.zeros((len(indices), 7))             # position x, y, z; orientation x, y, z, w
-    poses[:, 0] = solution.x[indices] * METRES_PER_FOOT
-    poses[:, 2] = solution.h[indices] * METRES_PER_FOOT
-    poses[:, 4] = -np.sin(half_pitch)               # a rotation of -gamma about +y
-    poses[:, 6] = np.cos(half_pitch)
+    # Position (x, 0, h) [m]; orientation a rotation of -gamma about +y.
+    pose = (solution.x[indices] * METRES_PER_FOOT, 0.0, solution.h[indices] * METRES_PER_FOOT,
+            0.0, -np.sin(half_pitch), 0.0, np.cos(half_pitch))
     return cdr.path((stamp.sec, stamp.nanosec), frame_id, *np.divmod(nanoseconds, 10 ** 9),
-                    poses)
+                    pose)
 
 
 def stamp_text(stamp):

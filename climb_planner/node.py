@@ -107,9 +107,10 @@ DIAGNOSTICS_PERIOD = 1.0
 
 
 #: glibc malloc settings of the node's process, as (mallopt parameter, value):
-#: M_MMAP_THRESHOLD, blocks up to 32 MiB come from the heap, not from mmap; and
-#: M_TRIM_THRESHOLD, up to 64 MiB of freed heap stay in the process.
-MALLOC_SETTINGS = ((-3, 32 << 20), (-1, 64 << 20))
+#: M_MMAP_MAX 0, every block comes from the heap (none from mmap); and
+#: M_TRIM_THRESHOLD, up to 64 MiB of freed memory at the top of the heap stay
+#: in the process.
+MALLOC_SETTINGS = ((-4, 0), (-1, 64 << 20))
 
 
 def keep_freed_memory():
@@ -118,10 +119,13 @@ def keep_freed_memory():
     By default glibc gives a freed block above 128 KiB back to the system (and
     trims the heap), so the next plan's arrays page-fault in afresh: measured
     740 page faults a plan with a full-resolution ~/path, which cost its
-    path_bytes half its time and slowed the solve. With MALLOC_SETTINGS a
-    steady stream of plans up to N ~ 10^5 reuses the same memory (0 faults); a
-    bigger plan's arrays still come from mmap and go back. Process-wide: the
-    node calls it for its own process; the library never does.
+    path_bytes half its time and slowed the solve; and a block above 32 MiB
+    (glibc's highest mmap threshold) always comes from a fresh mmap: 9,800
+    faults for each copy of a 40 MB trajectory (N = 10^6), whose bytes took
+    20 ms instead of 6. With MALLOC_SETTINGS a steady stream of plans reuses
+    the same memory (after N = 10^6 plans the process held no more than with
+    mmap). Process-wide: the node calls it for its own process; the library
+    never does.
     """
     try:
         mallopt = ctypes.CDLL(None).mallopt

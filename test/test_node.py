@@ -332,27 +332,39 @@ def test_use_sim_time_can_be_set_at_runtime_and_takes_effect(planner):
 
 FAULTS_SCRIPT = '''
 import resource, sys
+import numpy as np
 from builtin_interfaces.msg import Time
-from climb_planner import messages, solve_climb
+from climb_planner import cdr, messages, solve_climb
 from climb_planner.node import keep_freed_memory
 
 solution = solve_climb(35000.0, 960.0, 40.0)
+huge = [np.zeros(1_000_001)] * 5            # the data of an N = 10^6 trajectory, 40 MB
 
 
-def faults():
-    """Page faults of 20 plans' messages with a full-resolution path."""
+def faults(build, count):
+    """Page faults of ``count`` calls of build()."""
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for _ in range(20):
-        messages.trajectory_bytes(solution)
-        messages.path_bytes(solution, Time(sec=1), 'map', 10001)
+    for _ in range(count):
+        build()
     return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
 
 
-faults()
-default = faults()
+def plans():
+    """The messages of a plan with a full-resolution path."""
+    messages.trajectory_bytes(solution)
+    messages.path_bytes(solution, Time(sec=1), 'map', 10001)
+
+
+def huge_trajectory():
+    cdr.float64_multi_array([('t,h,gamma,V,x', 5, 5_000_005), ('sample', 1_000_001, 1_000_001)],
+                            huge)
+
+
+faults(plans, 1), faults(huge_trajectory, 1)
+default = faults(plans, 20), faults(huge_trajectory, 5)
 kept = keep_freed_memory()
-faults()
-print(default, kept, faults())
+faults(plans, 1), faults(huge_trajectory, 1)
+print(*default, kept, faults(plans, 20), faults(huge_trajectory, 5))
 '''
 
 
@@ -361,8 +373,11 @@ def test_the_node_process_reuses_the_memory_plans_free():
     done = subprocess.run([sys.executable, '-c', FAULTS_SCRIPT], capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    default, kept, faults = done.stdout.split()
+    default, default_huge, kept, faults, faults_huge = done.stdout.split()
     if kept != 'True':
         pytest.skip('not glibc: mallopt is not there')
     assert int(default) > 20 * 100                  # > 100 page faults a plan by default
     assert int(faults) < 20                         # under one a plan
+    # 40 MB is above glibc's highest mmap threshold: each copy faults in 9,800 pages.
+    assert int(default_huge) > 5 * 5000
+    assert int(faults_huge) < 5
