@@ -123,9 +123,12 @@ def keep_freed_memory():
     (glibc's highest mmap threshold) always comes from a fresh mmap: 9,800
     faults for each copy of a 40 MB trajectory (N = 10^6), whose bytes took
     20 ms instead of 6. With MALLOC_SETTINGS a steady stream of plans reuses
-    the same memory (after N = 10^6 plans the process held no more than with
-    mmap). Process-wide: the node calls it for its own process; the library
-    never does.
+    the same memory. The price: memory freed inside the heap stays in the
+    process: after 180 plans of N = 10^3 to 10^6 in random order resident
+    memory levels off at 577-615 MB instead of 497-506 (``benchmarks/
+    bench_memory.py``, two runs each); it does not grow on, later plans reuse
+    it. Process-wide: the node calls it for its own process; the
+    library never does.
     """
     try:
         mallopt = ctypes.CDLL(None).mallopt
