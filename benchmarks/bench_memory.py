@@ -26,15 +26,6 @@ import rclpy  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
 
 
-def resident_mb(pid):
-    """Return the resident memory (VmRSS) of process ``pid`` [MB]."""
-    with open(f'/proc/{pid}/status') as status:
-        for line in status:
-            if line.startswith('VmRSS'):
-                return int(line.split()[1]) // 1024
-    raise RuntimeError('no VmRSS')
-
-
 def plan(client, nodes):
     """One plan on ``nodes`` steps; forget the messages it brought."""
     result = client.wait(client.call_async(plan_request({**PAPER, 'nodes': nodes})),
@@ -53,16 +44,15 @@ def main():
     rclpy.init()
     try:
         with running_planner(raw=True, diagnostics=False) as (process, client):
-            pid = process.process.pid
-            print('node resident memory [MB], plans of N = 10^3 to 10^6 (seed 7):')
-            print(f'  before the first plan {resident_mb(pid)}')
+            print('node resident memory [MiB], plans of N = 10^3 to 10^6 (seed 7):')
+            print(f'  before the first plan {process.resident_mib():.0f}')
             for count in range(1, args.plans + 1):
                 plan(client, int(10 ** sizes.uniform(3, 6)))
                 if count % 15 == 0 or count == args.plans:
-                    print(f'  after {count:4d} plans     {resident_mb(pid)}')
+                    print(f'  after {count:4d} plans     {process.resident_mib():.0f}')
             for _ in range(20):
                 plan(client, DEFAULTS['nodes'])
-            print(f'  then 20 paper plans   {resident_mb(pid)}')
+            print(f'  then 20 paper plans   {process.resident_mib():.0f}')
     finally:
         rclpy.shutdown()
 

@@ -62,15 +62,6 @@ print(json.dumps(records), flush=True)
 """
 
 
-def rss_mib(pid):
-    """Resident set size of a process [MiB], from /proc."""
-    with open(f'/proc/{pid}/status') as status:
-        for line in status:
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1]) / 1024
-    raise RuntimeError('no VmRSS')
-
-
 def percentile(values, q):
     """Return the nearest-rank q-th percentile of values."""
     ordered = sorted(values)
@@ -91,7 +82,7 @@ def run_load(clients, calls, timeout):
         for client in processes:
             assert client.stdout.readline().strip() == 'ready'
         time.sleep(0.5)
-        before = rss_mib(node.process.pid)
+        before = node.resident_mib()
         started = time.perf_counter()
         for client in processes:
             client.stdin.write('go\n')
@@ -101,7 +92,7 @@ def run_load(clients, calls, timeout):
         elapsed = time.perf_counter() - started
         for client in processes:
             client.wait()
-        after = rss_mib(node.process.pid)
+        after = node.resident_mib()
         alive = node.process.poll() is None
     finally:
         node.stop()

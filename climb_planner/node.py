@@ -124,10 +124,10 @@ def keep_freed_memory():
     faults for each copy of a 40 MB trajectory (N = 10^6), whose bytes took
     20 ms instead of 6. With MALLOC_SETTINGS a steady stream of plans reuses
     the same memory. The price: memory freed inside the heap stays in the
-    process: after 180 plans of N = 10^3 to 10^6 in random order resident
-    memory levels off at 577-615 MB instead of 497-506 (``benchmarks/
-    bench_memory.py``, two runs each); it does not grow on, later plans reuse
-    it. Process-wide: the node calls it for its own process; the
+    process. After 180 plans of N = 10^3 to 10^6 in random order its
+    resident memory levels off at 577-615 MiB instead of 497-506 (two runs
+    each of ``benchmarks/bench_memory.py``) and grows no more: later plans
+    reuse it. Process-wide: the node calls it for its own process; the
     library never does.
     """
     try:

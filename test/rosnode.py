@@ -55,6 +55,14 @@ class PlannerProcess:
             texts.append(stream.read())
         return tuple(texts)
 
+    def resident_mib(self):
+        """Return the node's resident set size (VmRSS) [MiB], from /proc."""
+        with open(f'/proc/{self.process.pid}/status') as status:
+            for line in status:
+                if line.startswith('VmRSS:'):
+                    return int(line.split()[1]) / 1024
+        raise RuntimeError('no VmRSS')
+
     def wait_for_output(self, text, timeout=120.0):
         """Block until ``text`` is in the node's output (True) or it exits or times out."""
         deadline = time.monotonic() + timeout
