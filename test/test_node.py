@@ -378,6 +378,7 @@ def test_the_node_process_reuses_the_memory_plans_free():
         pytest.skip('not glibc: mallopt is not there')
     assert int(default) > 20 * 100                  # > 100 page faults a plan by default
     assert int(faults) < 20                         # under one a plan
-    # 40 MB is above glibc's highest mmap threshold: each copy faults in 9,800 pages.
-    assert int(default_huge) > 5 * 5000
+    # 40 MB is above glibc's highest mmap threshold: each copy maps fresh memory and faults it
+    # in (9,766 pages of 4 kB; ~20 where transparent huge pages are always on).
+    assert int(default_huge) > 5 * 10
     assert int(faults_huge) < 5
