@@ -46,15 +46,28 @@ def straight_line_guess(target_altitude, initial_speed, horizon, initial_altitud
         ``V0 sin(gamma) = (h_f - h0) / t_f`` (clipped to +-GUESS_MAX_GAMMA);
         V = V0; x advancing at V0 cos(gamma).
     """
-    s = uniform_grid(1.0, nodes)
     climb_sine = (target_altitude - initial_altitude) / (initial_speed * horizon)
     gamma = math.asin(max(-math.sin(GUESS_MAX_GAMMA), min(math.sin(GUESS_MAX_GAMMA), climb_sine)))
     u = np.empty((4, nodes + 1))
-    u[0] = initial_altitude + (target_altitude - initial_altitude) * s
-    u[1] = gamma
-    u[2] = initial_speed
-    u[3] = initial_x + initial_speed * math.cos(gamma) * horizon * s
+    _straight_line(u, initial_altitude, target_altitude, gamma, initial_speed, initial_x,
+                   initial_speed * math.cos(gamma) * horizon)
     return u
+
+
+@kernel
+def _straight_line(u, h0, hf, gamma, v0, x0, run):
+    """Fill u with the straight line: h from h0 to hf and x from x0 to x0 + run, gamma, V = v0.
+
+    The fractions of the way are ``uniform_grid(1.0, N)``'s.
+    """
+    big_n = u.shape[1] - 1
+    fraction = 1.0 / big_n
+    for n in range(big_n + 1):
+        s = n * fraction if n < big_n else 1.0
+        u[0, n] = h0 + (hf - h0) * s
+        u[1, n] = gamma
+        u[2, n] = v0
+        u[3, n] = x0 + run * s
 
 
 def companion_nodes(nodes):

@@ -58,6 +58,7 @@ class AircraftParameters:
             rule = rules.positive if field.name in self.POSITIVE else rules.real
             # Stored as a float whatever real number came (numpy scalars too).
             object.__setattr__(self, field.name, rule(field.name, getattr(self, field.name)))
+        object.__setattr__(self, '_kernel_constants', self._pack())
 
     @property
     def lift_coefficient(self):
@@ -76,13 +77,18 @@ class AircraftParameters:
         return {field.name: getattr(self, field.name) for field in fields(self)}
 
     def kernel_constants(self):
-        """Pack what the compiled model needs into a float64 array.
+        """Return what the compiled model needs, packed into a float64 array (not to be written).
+
+        Packed once, when the parameters are made (a solve reads it every time).
 
         Returns
         -------
         ndarray, shape (6,)
             ``[rho0 S C_D / (2 m), rho0 S C_L / (2 m), 1 / B9, g, sin e3, cos e3]``.
         """
+        return self._kernel_constants
+
+    def _pack(self):
         half_rho_s_over_m = 0.5 * self.sea_level_density * self.wing_area / self.mass
         return np.array([half_rho_s_over_m * self.drag_coefficient,
                          half_rho_s_over_m * self.lift_coefficient,
