@@ -6,10 +6,10 @@ fine grid cannot avoid: one linearising pass, one back-substitution, one residua
 pass); the same Newton with ``scipy.linalg.solve_banded`` linear steps from the straight
 line (goal: ours >= 30x faster; the two timed interleaved, ten of ours to one of it) and
 from our guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
-context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9`` (RK4)
-against solve_bvp (goal >= 20x) and against CasADi's fastest way to |gamma(0) error| <=
-1e-9 (Legendre collocation, degree 4 on 2 intervals, its Newton rootfinder; timed
-interleaved with ours; goal: ours >= 2x faster; ``pip install -r
+context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9`` (RK4 and
+rk8) against solve_bvp (goal, RK4: >= 20x) and against CasADi's fastest way to |gamma(0)
+error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its Newton rootfinder; the
+three timed interleaved; goal: rk8 >= 2x faster; ``pip install -r
 benchmarks/requirements.txt``), with the true errors (shooting with DOP853, rtol 1e-13);
 RK4 on 200 steps, its error and observed order; hard and unreachable targets; and the
 cold start (import + ``precompile()``, every kernel ready) of a fresh process with an
@@ -168,29 +168,36 @@ def interleaved(functions, repeat):
 
 
 def accuracy_comparisons(repeat, bvp):
-    """accuracy=1e-9 (RK4) on the paper case against solve_bvp and CasADi; true errors."""
+    """accuracy=1e-9 (RK4, rk8) on the paper case against solve_bvp and CasADi; true errors."""
     from climb_planner import solve_climb
     exact = references.continuous_trajectory(35000.0, 960.0, 40.0)
     gamma_exact = float(exact(0.0)[1])
-    plan = solve_climb(**PAPER, accuracy=1e-9, scheme='rk4')
-    ours = median_time(lambda: solve_climb(**PAPER, accuracy=1e-9, scheme='rk4'), repeat * 10)
-    print("accuracy=1e-9, scheme='rk4' (paper case)")
-    print(f'  climb_planner {ours * 1e6:8.1f} us  ({plan.nodes} steps; error estimate '
-          f'{plan.error_estimate:.2e}, true error {references.true_error(plan, exact):.2e}, '
-          f'|gamma(0) error| {abs(plan.gamma[0] - gamma_exact):.1e} rad)')
+    plans = {scheme: (lambda scheme=scheme: solve_climb(**PAPER, accuracy=1e-9, scheme=scheme))
+             for scheme in ('rk4', 'rk8')}
+    print('accuracy=1e-9 (paper case)')
+    alone = {}
+    for scheme, function in plans.items():
+        plan = function()
+        alone[scheme] = median_time(function, repeat * 10)
+        print(f"  scheme '{scheme}' {alone[scheme] * 1e6:8.1f} us  ({plan.nodes} steps; error "
+              f'estimate {plan.error_estimate:.2e}, true error '
+              f'{references.true_error(plan, exact):.2e}, |gamma(0) error| '
+              f'{abs(plan.gamma[0] - gamma_exact):.1e} rad)')
     result = bvp_paper_case()
-    print(f'  scipy solve_bvp (tol 1e-8) {bvp * 1e3:.2f} ms: ratio {bvp / ours:.1f}x (goal >= 20x)'
-          f'; its |gamma(0) error| {abs(result.sol(0.0)[1] - gamma_exact):.1e} rad')
+    print(f'  scipy solve_bvp (tol 1e-8) {bvp * 1e3:.2f} ms: ratio {bvp / alone["rk4"]:.1f}x '
+          f'RK4 (goal >= 20x), {bvp / alone["rk8"]:.1f}x rk8; its |gamma(0) error| '
+          f'{abs(result.sol(0.0)[1] - gamma_exact):.1e} rad')
     try:
         collocation = casadi_collocation()
     except ImportError:
         print('  casadi: not installed (pip install -r benchmarks/requirements.txt)')
         return
-    ours_again, theirs = interleaved(
-        [lambda: solve_climb(**PAPER, accuracy=1e-9, scheme='rk4'), collocation], repeat * 10)
+    rk4, rk8, theirs = interleaved([plans['rk4'], plans['rk8'], collocation], repeat * 10)
     print(f'  CasADi Legendre d=4 x 2 intervals + Newton rootfinder, interleaved with ours: '
-          f'{theirs * 1e6:.1f} us vs {ours_again * 1e6:.1f} us: ours {theirs / ours_again:.2f}x '
-          f'faster (goal >= 2x); its |gamma(0) error| {abs(collocation() - gamma_exact):.1e} rad')
+          f'{theirs * 1e6:.1f} us; its |gamma(0) error| {abs(collocation() - gamma_exact):.1e} '
+          f'rad')
+    print(f"    scheme 'rk8' {rk8 * 1e6:.1f} us: {theirs / rk8:.2f}x faster (goal >= 2x); "
+          f"'rk4' {rk4 * 1e6:.1f} us: {theirs / rk4:.2f}x")
 
 
 def cold_start_seconds():

@@ -1,39 +1,54 @@
 """How far a plan is from the exact climb, and how many steps an accuracy needs.
 
 The scheme's solution on step d is ``u*(t) + c(t) d^p + O(d^(p+1))`` (p = 1 for
-Euler, 4 for RK4). With the plan u_N and a companion u_M on a coarser grid
-(the ladder's finest grid, M ~ N / 8), Richardson's argument gives the plan's
-error at the companion's times: ``u_N - u* ~ (u_M - u_N) / ((N / M)^p - 1)``.
+Euler, 4 for RK4, 8 for ``rk8``). With the plan u_N and a companion u_M on a
+coarser grid (the ladder's finest grid, M ~ N / 8), Richardson's argument gives
+the plan's error at the companion's times: ``u_N - u* ~ (u_M - u_N) / ((N /
+M)^q - 1)`` when the error falls as N^-q between the two grids.
 ``error_estimate`` is that, in the residual's relative max-norm (``newton``),
 plus the plan's Newton ``update`` (its distance from the discrete solution).
-Measured against shooting on the ODE (DOP853, rtol 1e-13), four cases: 0.955 to
-1.079 times the true error for Euler at 777-100 001 steps and RK4 at 40-200
-(``test/test_accuracy.py``).
+
+- Euler and RK4: q = p, an *estimate*. Measured against shooting on the ODE
+  (DOP853, rtol 1e-13), four cases: 0.955 to 1.079 times the true error for
+  Euler at 777-100 001 steps and RK4 at 40-200 (``test/test_accuracy.py``).
+- ``rk8``: q = 1 and M = N / 2, a *bound*: the difference from the plan on half
+  its steps, true as soon as doubling the steps at least halves the error. On
+  the few steps ``rk8`` is used with, its error does not yet fall as N^-8
+  (measured from N / 2 to N on 4-8 steps: 50- to 2500-fold, not 256-fold), so
+  the estimate with q = 8 would be 0.2 to 10 times the truth; the bound is 70
+  to 2500 times it (about the companion's error, not the plan's): a plan meets
+  its accuracy, on up to twice the steps it would need.
 
 ``accuracy`` mode solves a pilot grid, predicts from its estimate the steps
-that bring the error to ``accuracy / ACCURACY_AIM`` (error ~ N^-p; beyond twice
-the pilot's, rounded up to a multiple of them) and solves there, seeded by the pilot
-(``guess.ladder``), whose solution is then the companion; again if the
-estimate still exceeds ``accuracy``.
+that bring it to ``accuracy / ACCURACY_AIM`` (estimate ~ N^-p; beyond twice the
+pilot's, rounded up to a multiple of them; for ``rk8`` a multiple of twice
+them, at most RK8_GROWTH times them) and solves there, seeded by the pilot
+(``guess.ladder``); again if the estimate still exceeds ``accuracy``.
 """
 
 import math
 
 from ._jit import kernel
 from .guess import resample
+from .schemes import ORDERS, RK8
 
-#: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4).
-PILOT_NODES = (1000, 16)
+#: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4, rk8).
+PILOT_NODES = (1000, 16, 4)
+#: q of the module docstring, by scheme code.
+ESTIMATE_ORDERS = (1, 4, 1)
 #: The steps for an accuracy aim at this much less than it.
 ACCURACY_AIM = 1.5
 #: Most grids ``accuracy`` mode solves after the pilot.
 ACCURACY_ROUNDS = 3
+#: ``rk8``'s steps grow at most this much a round (its pilot's estimate is the
+#: error of 2 steps, far from N^-8: it would ask for many more than needed).
+RK8_GROWTH = 4
 #: Points of the Lagrange interpolation of the plan at the companion's times
 #: when they are not samples of the plan (degree 5: exact to O(d^6)).
 INTERPOLATION_POINTS = 6
 
 
-def error_estimate(u, companion, order, update):
+def error_estimate(u, companion, scheme, update):
     """Return the estimated relative error of the plan u against the ODE (module docstring).
 
     Parameters
@@ -42,8 +57,8 @@ def error_estimate(u, companion, order, update):
         The converged plan.
     companion : (int, ndarray of shape (4, M + 1)) or None
         A converged coarser grid, M < N; None gives nan.
-    order : int
-        p, the scheme's order.
+    scheme : int
+        The scheme's kernel code (``schemes.SCHEMES``).
     update : float
         The plan's final Newton update (relative).
     """
@@ -57,7 +72,7 @@ def error_estimate(u, companion, order, update):
     stride = big_n // coarse_nodes if big_n % coarse_nodes == 0 else 0
     at = coarse if stride else resample(u, coarse_nodes, INTERPOLATION_POINTS)
     return (_relative_difference(u, coarse, at, stride)
-            / ((big_n / coarse_nodes) ** order - 1.0) + update)
+            / ((big_n / coarse_nodes) ** ESTIMATE_ORDERS[scheme] - 1.0) + update)
 
 
 @kernel
@@ -79,12 +94,16 @@ def _relative_difference(u, coarse, at, stride):
     return largest
 
 
-def nodes_for(accuracy, nodes, estimate, order):
+def nodes_for(accuracy, nodes, estimate, scheme):
     """Return the steps that bring ``estimate`` on ``nodes`` steps to accuracy / ACCURACY_AIM.
 
     Beyond twice ``nodes``, rounded up to a multiple of ``nodes``: the grid
     solved on ``nodes`` steps is then the new one's companion at its own samples
-    (no interpolation) for at most half as many steps more.
+    (no interpolation) for at most half as many steps more. For ``rk8``, whose
+    companion has half the steps: a multiple of twice ``nodes``, at most
+    RK8_GROWTH times ``nodes``.
     """
-    needed = math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / order))
+    needed = math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / ORDERS[scheme]))
+    if scheme == RK8:
+        return 2 * nodes * math.ceil(min(needed, RK8_GROWTH * nodes) / (2 * nodes))
     return needed if needed <= 2 * nodes else nodes * math.ceil(needed / nodes)

@@ -37,7 +37,8 @@ PROBLEM_OPTIONS = (
      'Newton update), relative max-norm, > 0'),
     ('--residual-tolerance', float, 'relative residual bound, > 0'),
     ('--max-iterations', int, 'Newton iterations allowed per grid, 1 ... 1000'),
-    ('--scheme', str, "'euler' (the paper's) or 'rk4'"),
+    ('--scheme', str, "'euler' (the paper's), 'rk4' or 'rk8' (eighth order: few steps; an "
+     'error bound, not an estimate)'),
 )
 UNITS = dict(zip(('t',) + STATE_NAMES, ('s',) + STATE_UNITS))
 

@@ -4,8 +4,11 @@ The ladder solves coarser grids first (``ladder_grids``) and starts each from
 the ones below it: the coarsest from ``straight_line_guess``, the next from it
 interpolated, every further grid from the Richardson extrapolation of the two
 grids below it, which removes the leading O(d^p) error of the scheme: the plan's
-grid then needs one or two Newton iterations. The finest coarse grid is also the
-companion of the plan's error estimate (``accuracy``).
+grid then needs one or two Newton iterations. For ``rk8`` an interpolation's
+error would be far above the scheme's: its grids start from the finest grid
+below them marched on their own steps (``schemes.prolong_rk8``) when their
+steps are a multiple of its. The finest coarse grid is also the companion of
+the plan's error estimate (``accuracy``).
 """
 
 import math
@@ -15,7 +18,7 @@ import numpy as np
 from ._jit import kernel
 from .newton import run_newton
 from .result import ClimbStatus
-from .schemes import EULER, ORDERS, RK4, uniform_grid
+from .schemes import EULER, ORDERS, prolong_rk8, RK4, RK8, uniform_grid
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
 #: first pivot of the sweep (d V cos gamma) vanishes.
@@ -25,11 +28,12 @@ GUESS_MAX_GAMMA = 1.4
 NESTED_RATIO = 8
 NESTED_MIN_NODES = 100
 #: The companion has nodes // NESTED_RATIO steps when that is at least this
-#: many, otherwise nodes // 2.
+#: many, otherwise nodes // 2 (for ``rk8`` always nodes // 2: ``accuracy``).
 COMPANION_MIN_NODES = 6
 #: Points of the interpolation of a guess between grids, by scheme code: linear
-#: for Euler, cubic for RK4 (its error, O(d^4), is then below the scheme's).
-GUESS_POINTS = {EULER: 2, RK4: 4}
+#: for Euler, cubic for RK4 (its error, O(d^4), is then below the scheme's),
+#: degree 5 for ``rk8`` (whose ladder marches instead where it can).
+GUESS_POINTS = {EULER: 2, RK4: 4, RK8: 6}
 #: A warm start is used when its relative residual is at most this: about what
 #: the ladder's guess reaches (so it saves Newton iterations, not just the ladder).
 WARM_START_RESIDUAL = 1e-8
@@ -70,19 +74,19 @@ def _straight_line(u, h0, hf, gamma, v0, x0, run):
         u[3, n] = x0 + run * s
 
 
-def companion_nodes(nodes):
+def companion_nodes(nodes, scheme):
     """Return the steps of the grid the plan's error estimate compares with (>= 1)."""
     coarse = nodes // NESTED_RATIO
-    return coarse if coarse >= COMPANION_MIN_NODES else max(nodes // 2, 1)
+    return coarse if coarse >= COMPANION_MIN_NODES and scheme != RK8 else max(nodes // 2, 1)
 
 
-def ladder_grids(nodes):
+def ladder_grids(nodes, scheme):
     """Return the coarse grids below ``nodes``, coarsest first: the companion and below it.
 
     Below the companion, grids shrink by NESTED_RATIO while they keep at
     least NESTED_MIN_NODES steps (for 10^4: 156, 1250).
     """
-    grids = [companion_nodes(nodes)]
+    grids = [companion_nodes(nodes, scheme)]
     while grids[0] // NESTED_RATIO >= NESTED_MIN_NODES:
         grids.insert(0, grids[0] // NESTED_RATIO)
     return grids
@@ -112,8 +116,11 @@ def ladder(problem, nodes, solved, contraction):
     solved = list(solved[-2:])
     all_converged = True
     iterations = 0
-    for grid in [g for g in ladder_grids(nodes) if g > finest] + [nodes]:
-        if len(solved) >= 2:
+    for grid in [g for g in ladder_grids(nodes, problem.scheme) if g > finest] + [nodes]:
+        if solved and problem.scheme == RK8 and grid % solved[-1][0] == 0:
+            u = np.empty((4, grid + 1))
+            prolong_rk8(solved[-1][1], u, problem.horizon / grid, problem.constants)
+        elif len(solved) >= 2:
             u = extrapolate(solved[-2], solved[-1], grid, problem.scheme)
         elif solved:
             u = resample(solved[-1][1], grid, GUESS_POINTS[problem.scheme])

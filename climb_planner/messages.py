@@ -46,7 +46,7 @@ REQUEST_FIELDS = {
     'tolerance': 'double',
     'residual_tolerance': 'double',
     'max_iterations': 'integer',
-    'scheme': 'string',              # 'euler' or 'rk4'
+    'scheme': 'string',              # 'euler', 'rk4' or 'rk8'
 }
 FIELD_UNITS = {'target_altitude': 'ft', 'initial_speed': 'ft/s', 'horizon': 's',
                'initial_altitude': 'ft', 'initial_x': 'ft'}

@@ -37,7 +37,7 @@ import numpy as np
 
 from ._jit import kernel
 from .result import ClimbStatus
-from .schemes import EULER, euler_step, RK4, rk4_step
+from .schemes import EULER, euler_step, RK4, rk4_step, RK8, rk8_step, STEP_SCRATCH
 from .sweep import back_substitute, forward_step
 
 #: Damped Newton: a step of length lam is accepted when the residual falls to
@@ -77,7 +77,7 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     Parameters
     ----------
     step : function
-        ``schemes.euler_step`` or ``schemes.rk4_step``: inlined, so each
+        ``schemes.euler_step``, ``rk4_step`` or ``rk8_step``: inlined, so each
         kernel that calls ``_pass`` is compiled for one scheme.
     u : ndarray, shape (4, N + 1)
         The iterate.
@@ -105,6 +105,7 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
+    scratch = np.empty(STEP_SCRATCH)
     for k in range(4):
         residual[k] = 0.0
         size[k] = abs(u[k, big_n])
@@ -114,7 +115,7 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
             size[k] = max(size[k], abs(u_n[k]))
         if not (u_n[2] > 0.0 and math.isfinite(u_n[0] + u_n[1] + u_n[2] + u_n[3])):
             return _INVALID, n, math.inf
-        step(u_n, d, constants, phi, a, g, linearise)
+        step(u_n, d, constants, phi, a, g, linearise, scratch)
         for k in range(4):
             residual[k] = max(residual[k], abs(u[k, n + 1] - phi[k]))
         if linearise and not forward_step(n, a, g, h0, v0, x0, m, z):
@@ -160,9 +161,22 @@ def _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
     return _pass(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
 
 
+@kernel
+def _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass`` for rk8, linearising."""
+    return _pass(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+
+
+@kernel
+def _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass`` for rk8, residual only."""
+    return _pass(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
 #: The compiled passes by (scheme code, linearise).
 PASS_KERNELS = {(EULER, True): _linearise_euler, (EULER, False): _residual_euler,
-                (RK4, True): _linearise_rk4, (RK4, False): _residual_rk4}
+                (RK4, True): _linearise_rk4, (RK4, False): _residual_rk4,
+                (RK8, True): _linearise_rk8, (RK8, False): _residual_rk8}
 
 
 @kernel(inline=True)
@@ -176,6 +190,10 @@ def _sweep_pass(scheme, linearise, u, d, constants, h0, v0, x0, m, z, residual, 
         if linearise:
             return _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
         return _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
+    if scheme == RK8:
+        if linearise:
+            return _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
+        return _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
     if linearise:
         return _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
     return _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
@@ -189,7 +207,7 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
     Parameters
     ----------
     scheme : int
-        ``schemes.EULER`` or ``schemes.RK4``.
+        ``schemes.EULER``, ``RK4`` or ``RK8``.
     u : ndarray, shape (4, N + 1)
         Initial iterate; on return the last accepted iterate.
     d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_iterations

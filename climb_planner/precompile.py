@@ -7,12 +7,13 @@ for the compiler.
 
 Every kernel has one specialisation (all arguments are float64 arrays, floats
 and ints); ``precompile`` reaches all of them by running tiny solves down every
-path: both schemes, the coarse-grid ladder, a warm start and an unreachable
+path: every scheme, the coarse-grid ladder, a warm start and an unreachable
 target (the reachability search). With an empty cache it compiles the RK4
-passes and the RK4 march in a second process while this one compiles the sweep,
-the Euler passes and the Euler march, then Newton, loading the other's work from
-the cache: on two cores ~4.5 s instead of ~6.6 s (numba's own front end, not
-LLVM, is what costs). When the cache is complete (a marker file) it only loads.
+passes, rk8's linearising pass and the RK4 and rk8 marches in a second process
+while this one compiles the sweep, the Euler passes, rk8's residual pass and the
+Euler march, then Newton, loading the other's work from the cache (numba's own
+front end, not LLVM, is what costs): on two cores ~7 s instead of ~9.5 s. When the cache is
+complete (a marker file) it only loads.
 """
 
 import os
@@ -26,23 +27,23 @@ from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 from .guess import straight_line_guess
 from .model import PAPER_AIRCRAFT
 from .newton import PASS_KERNELS
-from .schemes import EULER, MARCHES, RK4, SCHEMES
+from .schemes import EULER, MARCHES, RK4, RK8, SCHEMES
 from .solver import solve_climb
 from .sweep import back_substitute
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the RK4 passes are in the cache.
+#: Printed by the helper process when the RK4 and rk8 passes are in the cache.
 _PASSES_DONE = 'passes compiled'
 #: Whether this process has run ``precompile`` to the end.
 _done = False
 
 
-def _compile_passes(scheme):
-    """Compile the linearising and residual-only passes of one scheme."""
+def _compile_passes(scheme, modes=(True, False)):
+    """Compile the linearising and residual-only passes of one scheme (those in ``modes``)."""
     u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4)
     coefficients = np.empty((5, 4))
-    for linearise in (True, False):
+    for linearise in modes:
         PASS_KERNELS[scheme, linearise](u, 10.0, PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0,
                                         0.0, coefficients, coefficients, np.empty(4),
                                         np.empty(4))
@@ -56,7 +57,7 @@ def _solve_reachable():
 
 
 def _solve_unreachable():
-    """Run a tiny solve of an unreachable target (the reachability search), both schemes."""
+    """Run a tiny solve of an unreachable target (the reachability search), every scheme."""
     for scheme in SCHEMES:
         solve_climb(60000.0, 960.0, 40.0, nodes=16, scheme=scheme)
 
@@ -67,10 +68,12 @@ def _compile_march(scheme):
 
 
 def _helper():
-    """Body of the helper process: the RK4 passes, then the RK4 march."""
+    """Body of the helper process: the RK4 passes and rk8's linearising one, then two marches."""
     _compile_passes(RK4)
+    _compile_passes(RK8, modes=(True,))
     print(_PASSES_DONE, flush=True)
     _compile_march(RK4)
+    _compile_march(RK8)
 
 
 def _start_helper():
@@ -103,10 +106,11 @@ def precompile():
         back_substitute(np.zeros((2, 4)), np.zeros((2, 4)), 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
                         np.empty(4))
         _compile_passes(EULER)
+        _compile_passes(RK8, modes=(False,))
         _compile_march(EULER)
         if helper is not None:
-            helper.stdout.readline()    # the RK4 passes are cached (or the helper died)
-        _solve_reachable()              # compiles Newton; loads the RK4 passes
+            helper.stdout.readline()    # the passes are cached (or the helper died)
+        _solve_reachable()              # compiles Newton; loads the passes
         if helper is not None:
             helper.wait()               # the marches are cached (or the helper died)
         _solve_unreachable()

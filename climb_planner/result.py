@@ -70,14 +70,15 @@ class ClimbSolution:
     error_estimate : float
         Estimated error of the plan against the exact solution of the ODE,
         relative max-norm: ``max_k max_n |u_k(n) - u_k(t_n)| / (1 + max_n
-        |u_k(n)|)`` (Richardson, see ``accuracy``); nan when no companion grid
-        converged (or the plan did not).
+        |u_k(n)|)`` (Richardson, see ``accuracy``; for ``rk8`` a bound, 70 to
+        2500 times the error); nan when no companion grid converged (or the
+        plan did not).
     residual_history : tuple of float
         Relative residual of the initial guess and of every accepted iterate.
     solve_time_s : float
         Wall time of ``solve_climb`` [s].
     scheme : str
-        'euler' or 'rk4'.
+        'euler', 'rk4' or 'rk8'.
     warm_start : bool
         Whether Newton started from the caller's ``initial_guess``.
     highest_reachable : float or None

@@ -8,7 +8,9 @@ sweep solves:
 For the paper's forward Euler, Phi(u) = u + d f(u), so ``A_n = I + d df/du`` and
 ``g_n = d (f - df/du u~_n)``: the paper's ``(a_kj)_n`` and ``(g_k)_n``. The
 classical Runge-Kutta step ``rk4`` is linearised exactly by the chain rule
-through its four stages. Both write ``A_n - I`` first and form g_n from the
+through its four stages, and ``rk8`` (the eighth-order tableau of Dormand and
+Prince's DOP853, as a fixed step) through its twelve: to an error of 1e-9 the
+paper's climb takes 4 ``rk8`` steps, 64 of RK4. All write ``A_n - I`` first and form g_n from the
 increment, ``g_n = (Phi(u~) - u~) - (A_n - I) u~``, which avoids the
 cancellation of ``Phi(u~) - A_n u~``.
 """
@@ -42,9 +44,44 @@ def _fill_grid(grid, step, end):
 
 
 #: Kernel codes of the schemes, and their orders of accuracy.
-EULER, RK4 = 0, 1
-SCHEMES = {'euler': EULER, 'rk4': RK4}
-ORDERS = {EULER: 1, RK4: 4}
+EULER, RK4, RK8 = 0, 1, 2
+SCHEMES = {'euler': EULER, 'rk4': RK4, 'rk8': RK8}
+ORDERS = {EULER: 1, RK4: 4, RK8: 8}
+#: What their steps are called in messages.
+STEP_NAMES = {EULER: 'Euler', RK4: 'RK4', RK8: 'rk8'}
+
+#: ``rk8``: the 8th-order explicit Runge-Kutta method of Dormand and Prince
+#: (DOP853: Hairer, Norsett, Wanner, Solving Ordinary Differential Equations I,
+#: 2nd ed., II.10) as a fixed step, its 12 stages' a_ij (row i: j < i) and
+#: weights b_i, as scipy.integrate's DOP853 holds them (a test compares).
+_RK8_A_ROWS = (
+    (),
+    (0.05260015195876773,),
+    (0.0197250569845379, 0.0591751709536137),
+    (0.02958758547680685, 0.0, 0.08876275643042054),
+    (0.2413651341592667, 0.0, -0.8845494793282861, 0.924834003261792),
+    (0.037037037037037035, 0.0, 0.0, 0.17082860872947386, 0.12546768756682242),
+    (0.037109375, 0.0, 0.0, 0.17025221101954405, 0.06021653898045596, -0.017578125),
+    (0.03709200011850479, 0.0, 0.0, 0.17038392571223998, 0.10726203044637328,
+     -0.015319437748624402, 0.008273789163814023),
+    (0.6241109587160757, 0.0, 0.0, -3.3608926294469414, -0.868219346841726, 27.59209969944671,
+     20.154067550477894, -43.48988418106996),
+    (0.47766253643826434, 0.0, 0.0, -2.4881146199716677, -0.590290826836843,
+     21.230051448181193, 15.279233632882423, -33.28821096898486, -0.020331201708508627),
+    (-0.9371424300859873, 0.0, 0.0, 5.186372428844064, 1.0914373489967295, -8.149787010746927,
+     -18.52006565999696, 22.739487099350505, 2.4936055526796523, -3.0467644718982196),
+    (2.273310147516538, 0.0, 0.0, -10.53449546673725, -2.0008720582248625, -17.9589318631188,
+     27.94888452941996, -2.8589982771350235, -8.87285693353063, 12.360567175794303,
+     0.6433927460157636),
+)
+_RK8_B = (0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003,
+          -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034,
+          0.04471061572777259)
+RK8_STAGES = len(_RK8_B)
+RK8_A = np.array([row + (0.0,) * (RK8_STAGES - len(row)) for row in _RK8_A_ROWS])
+RK8_B = np.array(_RK8_B)
+#: The work space a step takes (``rk8`` uses it; the others ignore it).
+STEP_SCRATCH = (RK8_STAGES, 16)
 
 
 @kernel
@@ -60,7 +97,7 @@ def _finish(u_n, increment, a, g):
 
 
 @kernel(inline=True)
-def euler_step(u_n, d, constants, phi, a, g, linearise):
+def euler_step(u_n, d, constants, phi, a, g, linearise, scratch):
     """Evaluate the forward-Euler step map and its affine linearisation at u_n.
 
     Parameters
@@ -77,6 +114,8 @@ def euler_step(u_n, d, constants, phi, a, g, linearise):
         Output when ``linearise``: A_n and g_n.
     linearise : bool
         False to evaluate Phi only.
+    scratch : ndarray, shape STEP_SCRATCH
+        Work space (``rk8``'s stages; the other schemes ignore it).
     """
     f, jac = rhs_and_jacobian(u_n[0], u_n[1], u_n[2], constants)
     increment = _scaled(d, f)               # d f
@@ -122,7 +161,7 @@ def _chain(jac, dk, c_d):
 
 
 @kernel(inline=True)
-def rk4_step(u_n, d, constants, phi, a, g, linearise):
+def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
     """Evaluate the classical Runge-Kutta step map and its exact linearisation at u_n.
 
     Phi(u) = u + d (k1 + 2 k2 + 2 k3 + k4) / 6 with k1 = f(u), k2 = f(u + d k1 / 2),
@@ -151,6 +190,58 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise):
         _finish(u_n, increment, a, g)
 
 
+@kernel
+def _times(row, d0, d1, d2):
+    """Return a row of J times the 3 x 3 ds given by its rows d0, d1, d2 (h, gamma, V)."""
+    return (row[0] * d0[0] + row[1] * d1[0] + row[2] * d2[0],
+            row[0] * d0[1] + row[1] * d1[1] + row[2] * d2[1],
+            row[0] * d0[2] + row[1] * d1[2] + row[2] * d2[2])
+
+
+@kernel
+def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
+    """Evaluate the ``rk8`` step map and its exact linearisation at u_n.
+
+    Phi(u) = u + d sum_i b_i k_i, k_i = f(s_i), s_i = u + d sum_{j<i} a_ij k_j;
+    dPhi/du follows the stages: dk_i = J(s_i) ds_i, ds_i = I + d sum_{j<i} a_ij
+    dk_j, over the h, gamma, V columns (f ignores x). ``scratch``
+    (STEP_SCRATCH) keeps row i: k_i (0-3) and dk_i (4-15, row-major 4 x 3) for
+    the stages after it. Other parameters as for ``euler_step``.
+    """
+    increment = (0.0, 0.0, 0.0, 0.0)
+    for i in range(RK8_STAGES):
+        s0, s1, s2 = u_n[0], u_n[1], u_n[2]
+        d0, d1, d2 = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)     # ds_i's rows
+        for j in range(i):
+            c = d * RK8_A[i, j]
+            if c != 0.0:
+                s0 += c * scratch[j, 0]
+                s1 += c * scratch[j, 1]
+                s2 += c * scratch[j, 2]
+                if linearise:
+                    d0 = (d0[0] + c * scratch[j, 4], d0[1] + c * scratch[j, 5],
+                          d0[2] + c * scratch[j, 6])
+                    d1 = (d1[0] + c * scratch[j, 7], d1[1] + c * scratch[j, 8],
+                          d1[2] + c * scratch[j, 9])
+                    d2 = (d2[0] + c * scratch[j, 10], d2[1] + c * scratch[j, 11],
+                          d2[2] + c * scratch[j, 12])
+        f, jac = rhs_and_jacobian(s0, s1, s2, constants)
+        weight = d * RK8_B[i]
+        increment = _add_scaled(increment, weight, f)
+        for r in range(4):
+            scratch[i, r] = f[r]
+        if linearise:                       # dk_i = J ds_i, row by row; A - I += weight dk_i
+            for r in range(4):
+                dk = _times(jac[r], d0, d1, d2)
+                for col in range(3):
+                    scratch[i, 4 + 3 * r + col] = dk[col]
+                    a[r, col] = (0.0 if i == 0 else a[r, col]) + weight * dk[col]
+    for r in range(4):
+        phi[r] = u_n[r] + increment[r]
+    if linearise:
+        _finish(u_n, increment, a, g)
+
+
 @kernel(inline=True)
 def _march(step, gamma0, h0, v0, x0, d, nodes, constants):
     """Integrate forward with ``step`` from (h0, gamma0, v0, x0); return h after ``nodes`` steps.
@@ -161,8 +252,9 @@ def _march(step, gamma0, h0, v0, x0, d, nodes, constants):
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
+    scratch = np.empty(STEP_SCRATCH)
     for _ in range(nodes):
-        step(u_n, d, constants, phi, a, g, False)
+        step(u_n, d, constants, phi, a, g, False, scratch)
         if not (phi[2] > 0.0 and math.isfinite(phi[0] + phi[1] + phi[2])):
             return -math.inf
         for k in range(4):
@@ -182,5 +274,37 @@ def march_rk4(gamma0, h0, v0, x0, d, nodes, constants):
     return _march(rk4_step, gamma0, h0, v0, x0, d, nodes, constants)
 
 
+@kernel
+def march_rk8(gamma0, h0, v0, x0, d, nodes, constants):
+    """``_march`` with ``rk8``."""
+    return _march(rk8_step, gamma0, h0, v0, x0, d, nodes, constants)
+
+
+@kernel
+def prolong_rk8(coarse, out, d, constants):
+    """Fill ``out`` (N + 1 samples) from ``coarse`` (M + 1 samples, M dividing N).
+
+    The coarse samples where they fall, and between them the ``rk8`` steps of d
+    marched from each: the ladder's guess for ``rk8`` (``guess``).
+    """
+    ratio = (out.shape[1] - 1) // (coarse.shape[1] - 1)
+    u_n = np.empty(4)
+    phi = np.empty(4)
+    a = np.empty((4, 4))
+    g = np.empty(4)
+    scratch = np.empty(STEP_SCRATCH)
+    for n in range(coarse.shape[1] - 1):
+        for k in range(4):
+            u_n[k] = coarse[k, n]
+            out[k, ratio * n] = u_n[k]
+        for s in range(1, ratio):
+            rk8_step(u_n, d, constants, phi, a, g, False, scratch)
+            for k in range(4):
+                u_n[k] = phi[k]
+                out[k, ratio * n + s] = phi[k]
+    for k in range(4):
+        out[k, out.shape[1] - 1] = coarse[k, coarse.shape[1] - 1]
+
+
 #: The forward march of each scheme, by kernel code.
-MARCHES = {EULER: march_euler, RK4: march_rk4}
+MARCHES = {EULER: march_euler, RK4: march_rk4, RK8: march_rk8}

@@ -25,7 +25,7 @@ from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import highest_reachable
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
-from .schemes import ORDERS, SCHEMES, uniform_grid
+from .schemes import EULER, SCHEMES, STEP_NAMES, uniform_grid
 
 
 class _Plan(NamedTuple):
@@ -69,7 +69,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction):
     companion = solved[-1] if solved else None
     # A warm start, or a ladder that failed: solve the companion from the plan (on half the
     # steps if N / 8 fails too).
-    for coarse in sorted({companion_nodes(nodes), max(nodes // 2, 1)}):
+    for coarse in sorted({companion_nodes(nodes, problem.scheme), max(nodes // 2, 1)}):
         if companion is not None:
             break
         u_coarse = resample(u, coarse, GUESS_POINTS[problem.scheme])
@@ -77,8 +77,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction):
         coarse_iterations += extra.iterations
         if extra.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
-    estimate = accuracy_module.error_estimate(u, companion, ORDERS[problem.scheme],
-                                              outcome.update)
+    estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate)
 
 
@@ -90,7 +89,6 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
     (_Plan, int)
         The plan and the Newton iterations of the grids solved before it.
     """
-    order = ORDERS[problem.scheme]
     nodes = accuracy_module.PILOT_NODES[problem.scheme]
     plan = _plan(problem, nodes, initial_guess, [], contraction)
     before = 0
@@ -98,12 +96,12 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
         if (plan.outcome.status is not ClimbStatus.CONVERGED or plan.companion is None
                 or plan.error_estimate <= accuracy):
             break
-        needed = accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate, order)
+        needed = accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate, problem.scheme)
         if needed > MAX_NODES:
             raise ValueError(
                 f'accuracy must be met within MAX_NODES = {MAX_NODES} steps: {accuracy:g} needs '
-                f'about {needed:.3g} {"Euler" if order == 1 else "RK4"} steps'
-                + ('; scheme rk4 meets it with far fewer' if order == 1 else
+                f'about {needed:.3g} {STEP_NAMES[problem.scheme]} steps'
+                + ('; scheme rk4 meets it with far fewer' if problem.scheme == EULER else
                    '; ask for less accuracy'))
         before += plan.outcome.iterations + plan.coarse_iterations
         seed = [plan.companion, (nodes, plan.u)]
@@ -148,9 +146,10 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         solution (the Newton update) and on the discrete residual (``newton``), > 0.
     max_iterations : int
         Newton iterations allowed per grid, 1 <= max_iterations <= MAX_ITERATIONS_CAP.
-    scheme : {'euler', 'rk4'}
-        The paper's forward Euler (first order) or classical Runge-Kutta
-        (fourth order), both solved by the same sweep.
+    scheme : {'euler', 'rk4', 'rk8'}
+        The paper's forward Euler (first order), classical Runge-Kutta (fourth
+        order) or Dormand and Prince's eighth-order tableau (``schemes``), all
+        solved by the same sweep.
     aircraft : AircraftParameters, optional
         Model constants; the paper's by default.
     initial_guess : ClimbSolution, optional

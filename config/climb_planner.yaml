@@ -9,7 +9,7 @@
     max_iterations: 50           # Newton iterations per grid (1 .. 1000)
     initial_altitude: 0.0        # h(0) [ft] when a request does not give it
     initial_x: 0.0               # x(0) [ft] when a request does not give it
-    scheme: euler                # euler (the paper's) or rk4
+    scheme: euler                # euler (the paper's), rk4 or rk8
     frame_id: map                # header.frame_id of ~/path
     path_max_poses: 500          # most poses in ~/path (decimated evenly, ends kept)
     warm_start: false            # start from the last plan when it is close

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 from scipy import integrate, linalg, optimize, sparse
+from scipy.integrate._ivp import dop853_coefficients
 from scipy.sparse import linalg as sparse_linalg
 
 # The paper's constants, section 3.
@@ -247,30 +248,47 @@ def euler_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
     return -result.fun, result.x
 
 
-def rk4_final_altitude(gamma0, h0, v0, x0, horizon, nodes):
-    """March the classical Runge-Kutta recursion of the paper's ODE; return h(t_f) (or -inf)."""
-    d = horizon / nodes
-    u = np.array([h0, gamma0, v0, x0], dtype=float)
+#: Butcher tableaux (a, b) of the explicit Runge-Kutta schemes: the classical RK4, and
+#: rk8, the 12 stages of Dormand and Prince's DOP853 as scipy holds them.
+RK4_TABLEAU = (np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0],
+                         [0.0, 0.0, 1.0, 0.0]]), np.array([1.0, 2.0, 2.0, 1.0]) / 6.0)
+RK8_TABLEAU = (dop853_coefficients.A[:12, :12], dop853_coefficients.B)
 
-    def f(state):
-        return np.array(paper_rhs(state[0], state[1], state[2]))
+
+def runge_kutta_step(u, d, tableau):
+    """One explicit Runge-Kutta step of the paper's ODE, written from the tableau (a, b)."""
+    a, b = tableau
+    k = np.zeros((len(b), 4))
+    for i in range(len(b)):
+        stage = u + d * (a[i, :i] @ k[:i])
+        k[i] = paper_rhs(stage[0], stage[1], stage[2])
+    return u + d * (b @ k)
+
+
+def runge_kutta_final_altitude(gamma0, h0, v0, x0, horizon, nodes, tableau=RK4_TABLEAU):
+    """March a Runge-Kutta recursion of the paper's ODE; return h(t_f) (or -inf)."""
+    u = np.array([h0, gamma0, v0, x0], dtype=float)
     for _ in range(nodes):
-        k1 = f(u)
-        k2 = f(u + 0.5 * d * k1)
-        k3 = f(u + 0.5 * d * k2)
-        k4 = f(u + d * k3)
-        u = u + d * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+        u = runge_kutta_step(u, horizon / nodes, tableau)
         if not (u[2] > 0.0 and np.all(np.isfinite(u))):
             return -math.inf
     return u[0]
 
 
-def rk4_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0):
-    """Return max over gamma(0) of h(t_f) of the RK4 recursion (bounded Brent), and gamma(0)."""
+def runge_kutta_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0, tableau=RK4_TABLEAU):
+    """Return max over gamma(0) of h(t_f) of a Runge-Kutta recursion (bounded Brent), gamma(0)."""
     best = optimize.minimize_scalar(
-        lambda g0: -rk4_final_altitude(g0, h0, v0, x0, horizon, nodes), bounds=(0.5, 1.55),
-        method='bounded', options={'xatol': 1e-10})
+        lambda g0: -runge_kutta_final_altitude(g0, h0, v0, x0, horizon, nodes, tableau),
+        bounds=(0.5, 1.55), method='bounded', options={'xatol': 1e-10})
     return -best.fun, best.x
+
+
+def runge_kutta_shooting(target, v0, horizon, nodes, tableau, h0=0.0, x0=0.0):
+    """Single shooting on gamma(0) with a Runge-Kutta recursion and brentq; return gamma0."""
+    def miss(g0):
+        return runge_kutta_final_altitude(g0, h0, v0, x0, horizon, nodes, tableau) - target
+    return optimize.brentq(miss, *lowest_root_bracket(miss), xtol=1e-15,
+                           rtol=4 * np.finfo(float).eps, maxiter=200)
 
 
 def trajectory_message(t, h, gamma, v, x):

@@ -116,7 +116,7 @@ def request_problems(parameters):
         seen.add(name)
         kind = REQUEST_FIELDS[name]
         if kind == 'string':
-            ok = value.type == T.PARAMETER_STRING and value.string_value in ('euler', 'rk4')
+            ok = value.type == T.PARAMETER_STRING and value.string_value in ('euler', 'rk4', 'rk8')
         elif kind == 'integer':
             v = value.integer_value
             ok = value.type == T.PARAMETER_INTEGER and (

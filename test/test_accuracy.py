@@ -44,18 +44,42 @@ def test_a_warm_start_estimates_its_error_too(exact):
     assert error / 2 <= near.error_estimate <= 2 * error
 
 
+#: Cases whose rk8 errors on 4-8 steps are well above the reference's own (~1e-13).
+RK8_CASES = [(60000.0, 960.0, 120.0, 0.0), (15000.0, 600.0, 80.0, 0.0),
+             (20000.0, 800.0, 60.0, 0.0), (1000.0, 300.0, 20.0, 0.0)]
+
+
+@pytest.mark.parametrize('nodes', [4, 6, 8])
+def test_rk8_error_estimate_bounds_the_true_error(nodes):
+    for case in RK8_CASES:
+        solution = plan(case, nodes=nodes, scheme='rk8')
+        error = references.true_error(solution, references.continuous_trajectory(
+            *case[:3], h0=case[3]))
+        assert error <= solution.error_estimate <= 3000 * error, (case, error)
+
+
 @pytest.mark.parametrize('scheme, accuracy', [('euler', 1e-6), ('euler', 1e-4), ('rk4', 1e-9),
-                                              ('rk4', 1e-6)])
+                                              ('rk4', 1e-6), ('rk8', 1e-9), ('rk8', 1e-6)])
 def test_accuracy_is_met_with_steps_it_needs(exact, scheme, accuracy):
     for case in CASES:
         solution = plan(case, accuracy=accuracy, scheme=scheme, nodes=3)
         error = references.true_error(solution, exact[case])
         assert error <= accuracy and solution.error_estimate <= accuracy, (case, error)
         # Not wasteful: the error is not far below what was asked (error ~ N^-p),
-        # unless the pilot grid (the fewest steps accuracy mode uses) already meets it.
+        # unless the pilot grid (the fewest steps accuracy mode uses) already
+        # meets it. For rk8 its bound: at most twice the steps needed (its grids
+        # double), 2^8 times less.
         pilot = PILOT_NODES[SCHEMES[scheme]]
-        assert error >= accuracy / 4 or solution.nodes == pilot, (case, error, solution.nodes)
+        least = solution.error_estimate * 1000 if scheme == 'rk8' else error * 4
+        assert least >= accuracy or solution.nodes == pilot, (case, error, solution.nodes)
         assert solution.nodes == len(solution.t) - 1 != 3
+
+
+def test_the_paper_case_meets_1e_9_on_four_rk8_steps():
+    """What makes accuracy=1e-9 fast (benchmarks/bench_solver.py): the pilot grid meets it."""
+    solution = solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk8')
+    assert solution.converged and solution.nodes == 4
+    assert solution.iterations == 1 and solution.error_estimate <= 1e-9
 
 
 def test_euler_beyond_max_nodes_says_so_and_names_rk4():

@@ -1,9 +1,10 @@
-"""RK4 through the same sweep, hard and unreachable targets, warm starts, other aircraft."""
+"""RK4 and rk8 through the same sweep, hard and unreachable targets, warm starts, aircraft."""
 
 import dataclasses
 
 from climb_planner import ClimbStatus, PAPER_AIRCRAFT, solve_climb
-from climb_planner.schemes import euler_step, rk4_step
+from climb_planner import schemes
+from climb_planner.schemes import euler_step, rk4_step, rk8_step, STEP_SCRATCH
 from climb_planner.sweep import sweep
 import numpy as np
 import pytest
@@ -31,11 +32,11 @@ def case_id(case):
 def step_map(step, u, d=0.2):
     """Phi(u), A and g of a scheme's step at one state."""
     phi, a, g = np.empty(4), np.empty((4, 4)), np.empty(4)
-    step(np.asarray(u, dtype=float), d, CONSTANTS, phi, a, g, True)
+    step(np.asarray(u, dtype=float), d, CONSTANTS, phi, a, g, True, np.empty(STEP_SCRATCH))
     return phi, a, g
 
 
-@pytest.mark.parametrize('step', [euler_step, rk4_step], ids=['euler', 'rk4'])
+@pytest.mark.parametrize('step', [euler_step, rk4_step, rk8_step], ids=['euler', 'rk4', 'rk8'])
 def test_step_jacobian_matches_central_differences(step):
     u = np.array([12000.0, 1.1, 900.0, 5000.0])
     phi, a, g = step_map(step, u)
@@ -91,6 +92,43 @@ def test_rk4_is_fourth_order():
               for n in (25, 50, 100)]
     orders = [np.log2(coarse / fine) for coarse, fine in zip(errors, errors[1:])]
     assert all(3.7 < order < 4.3 for order in orders), (errors, orders)
+
+
+def test_rk8_tableau_is_dop853s_eighth_order_one():
+    a, b = references.RK8_TABLEAU
+    assert np.array_equal(schemes.RK8_A, a) and np.array_equal(schemes.RK8_B, b)
+    c = a.sum(axis=1)
+    # Some of the order conditions (the bushy trees): sum b c^(q-1) = 1/q up to q = 8.
+    np.testing.assert_allclose([b @ c ** (q - 1) for q in range(1, 9)],
+                               [1.0 / q for q in range(1, 9)], rtol=1e-13)
+
+
+def test_rk8_step_is_the_tableaus_runge_kutta_step():
+    u, d = np.array([8000.0, 0.9, 950.0, 100.0]), 5.0
+    np.testing.assert_allclose(step_map(rk8_step, u, d)[0],
+                               references.runge_kutta_step(u, d, references.RK8_TABLEAU),
+                               rtol=1e-14)
+
+
+@pytest.mark.parametrize('scheme, nodes, tableau', [('rk4', 50, references.RK4_TABLEAU),
+                                                    ('rk8', 8, references.RK8_TABLEAU)])
+@pytest.mark.parametrize('case', RK4_CASES, ids=case_id)
+def test_runge_kutta_plans_are_their_discrete_problems_solution(case, scheme, nodes, tableau):
+    """The discrete problem solved by single shooting (brentq) with the tableau's recursion."""
+    target, speed, horizon, altitude = case
+    solution = solve_climb(target, speed, horizon, initial_altitude=altitude, nodes=nodes,
+                           scheme=scheme)
+    assert solution.converged and solution.scheme == scheme, solution.message
+    gamma0 = references.runge_kutta_shooting(target, speed, horizon, nodes, tableau, h0=altitude)
+    assert abs(solution.gamma[0] - gamma0) <= 1e-12
+
+
+def test_rk8_is_eighth_order():
+    gamma_true, _ = references.continuous_shooting(45000.0, 1500.0, 200.0)
+    errors = [abs(solve_climb(45000.0, 1500.0, 200.0, nodes=n, scheme='rk8').gamma[0]
+                  - gamma_true) for n in (8, 16, 32)]
+    orders = [np.log2(coarse / fine) for coarse, fine in zip(errors, errors[1:])]
+    assert all(7.5 < order < 9.0 for order in orders), (errors, orders)
 
 
 @pytest.mark.parametrize('case', HARD_CASES, ids=case_id)
@@ -173,5 +211,5 @@ def test_more_wing_area_needs_a_flatter_start():
 
 
 def test_unknown_scheme_is_refused():
-    with pytest.raises(ValueError, match='scheme must be one of euler, rk4'):
+    with pytest.raises(ValueError, match='scheme must be one of euler, rk4, rk8'):
         solve_climb(35000.0, 960.0, 40.0, scheme='rk45')

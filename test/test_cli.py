@@ -43,10 +43,11 @@ def test_solve_json_paper_case():
     assert summary['error_estimate'] == local.error_estimate
 
 
-def test_solve_with_accuracy_reports_the_steps_and_the_estimate():
-    done = run('solve', *PAPER_ARGS, '--accuracy', '1e-9', '--scheme', 'rk4')
+@pytest.mark.parametrize('scheme', ['rk4', 'rk8'])
+def test_solve_with_accuracy_reports_the_steps_and_the_estimate(scheme):
+    done = run('solve', *PAPER_ARGS, '--accuracy', '1e-9', '--scheme', scheme)
     assert done.returncode == 0, done.stderr
-    local = solve_climb(35000, 960, 40, accuracy=1e-9, scheme='rk4')
+    local = solve_climb(35000, 960, 40, accuracy=1e-9, scheme=scheme)
     assert f'error estimate {local.error_estimate:.2e}' in done.stdout
     assert f'N = {local.nodes})' in done.stdout
     refused = run('solve', *PAPER_ARGS, '--accuracy', '1e-9')
@@ -147,7 +148,7 @@ def test_solve_with_rk4_and_another_aircraft():
     (['--aircraft', 'wingspan=3'], "unknown constant 'wingspan'"),
     (['--aircraft', 'mass=heavy'], "--aircraft mass: not a number: 'heavy'"),
     (['--aircraft', 'mass=-1'], '--aircraft mass must be > 0'),
-    (['--scheme', 'rk45'], 'scheme must be one of euler, rk4'),
+    (['--scheme', 'rk45'], 'scheme must be one of euler, rk4, rk8'),
 ])
 def test_bad_aircraft_and_scheme_exit_2(args, message):
     done = run('solve', *PAPER_ARGS, *args)

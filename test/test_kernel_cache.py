@@ -29,7 +29,7 @@ def signatures():
 precompile.precompile()
 before = signatures()
 heavy = dataclasses.replace(PAPER_AIRCRAFT, mass=300000.0, wing_area=3000.0)
-for scheme in ('euler', 'rk4'):
+for scheme in ('euler', 'rk4', 'rk8'):
     last = None
     for nodes in (2, 3, 7, 99, 100, 801, 6400, 20001):
         last = solve_climb(35000.0, 960.0, 40.0, nodes=nodes, scheme=scheme) or last
@@ -58,7 +58,8 @@ def test_every_request_finds_its_kernels_compiled():
     compiled = {name for name, count in result['before'].items() if count}
     assert {'climb_planner.' + name for name in (
         'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
-        'schemes.march_rk4', 'sweep.back_substitute')} <= compiled
+        'schemes.march_rk4', 'newton._residual_rk8', 'schemes.march_rk8', 'schemes.prolong_rk8',
+        'sweep.back_substitute')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache).
     assert all(count <= 1 for count in result['before'].values()), result['before']
 

@@ -111,10 +111,13 @@ def test_a_warm_start_that_fails_in_newton_falls_back_to_the_ladder(monkeypatch)
     assert again.gamma[0] == pytest.approx(cold.gamma[0], abs=1e-12)
 
 
-def test_rk4_highest_reachable_matches_its_reference():
-    solution = solve_climb(60000.0, 960.0, 40.0, nodes=200, scheme='rk4')
+@pytest.mark.parametrize('scheme, nodes, tableau', [('rk4', 200, references.RK4_TABLEAU),
+                                                    ('rk8', 8, references.RK8_TABLEAU)])
+def test_runge_kutta_highest_reachable_matches_its_reference(scheme, nodes, tableau):
+    solution = solve_climb(60000.0, 960.0, 40.0, nodes=nodes, scheme=scheme)
     assert solution.status is ClimbStatus.UNREACHABLE
-    bound, gamma0 = references.rk4_highest_reachable(960.0, 40.0, 200)
+    bound, gamma0 = references.runge_kutta_highest_reachable(960.0, 40.0, nodes,
+                                                             tableau=tableau)
     assert solution.highest_reachable == pytest.approx(bound, rel=1e-10)
     assert f'(gamma(0) = {gamma0:.4f} rad)' in solution.message
 

@@ -205,8 +205,16 @@ def test_scheme_parameter_and_override(planner):
     trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
     local = solve_climb(35000.0, 960.0, 40.0, nodes=200, scheme='rk4')
     np.testing.assert_array_equal(messages.trajectory_arrays(trajectory)['gamma'], local.gamma)
+    small = tester.plan({**PAPER, 'scheme': 'rk8', 'accuracy': 1e-9})
+    assert small.successful, small.reason
+    assert tester.spin_until(lambda: any(messages.matches(small.reason, m)
+                                         for m in tester.trajectories))
+    trajectory = next(m for m in tester.trajectories if messages.matches(small.reason, m))
+    local = solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk8')
+    assert local.nodes == 4 and messages.parse_reason(small.reason)['nodes'] == '4'
+    np.testing.assert_array_equal(messages.trajectory_arrays(trajectory)['gamma'], local.gamma)
     refused = tester.plan({**PAPER, 'scheme': 'rk45'})
-    assert not refused.successful and 'scheme must be one of euler, rk4' in refused.reason
+    assert not refused.successful and 'scheme must be one of euler, rk4, rk8' in refused.reason
     assert tester.set_parameter(raw_parameter('scheme', STRING, string_value='rk4')).successful
     try:
         result = tester.plan({**PAPER, 'nodes': 200})
