@@ -77,8 +77,8 @@ def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     Parameters
     ----------
     step : function
-        ``schemes.euler_step``, ``rk4_step`` or ``rk8_step``: inlined, so each
-        kernel that calls ``_pass`` is compiled for one scheme.
+        ``schemes.euler_step``, ``rk4_step`` or ``rk8_step``: known when the
+        kernel that calls ``_pass`` is compiled, so each is compiled for one scheme.
     u : ndarray, shape (4, N + 1)
         The iterate.
     d : float

@@ -77,7 +77,7 @@ _SOLVER_SETTINGS = {
     'initial_altitude': ('h(0) [ft] when a request does not give it; finite', {}),
     'initial_x': ('x(0) [ft] when a request does not give it; finite', {}),
     'scheme': ("time stepping: 'euler' (the paper's, first order), 'rk4' (fourth order; "
-               "64 steps reach 1e-9 on the paper's climb) or 'rk8' (eighth order; 4 steps)", {}),
+               "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", {}),
 }
 SOLVER_PARAMETERS = {name: (DEFAULTS[name], *rest) for name, rest in _SOLVER_SETTINGS.items()}
 #: The aircraft model's constants, as parameters ``aircraft.<name>`` (paper defaults).
