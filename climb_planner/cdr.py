@@ -1,9 +1,12 @@
 """The node's two topics written (and ~/trajectory read) as CDR bytes, at array speed.
 
 Building Python message objects costs ~20 us a pose and rclpy then walks them
-again to serialise; the two layouts are fixed, so numpy writes them in one
-pass and the publisher sends the bytes as they are (``Publisher.publish`` takes
-``bytes``). The output is what ``rclpy.serialization.serialize_message`` gives
+again to serialise; the layouts are fixed, so they are written here and the
+publisher sends the bytes as they are (``Publisher.publish`` takes ``bytes``):
+a Float64MultiArray is its header (cached) joined with its rows; a nav_msgs/Path
+is written pose by pose by a kernel (``_jit``: ~15 us for 500 poses, ~0.1 ms
+for 10001, where a dozen numpy operations a message took ~40 us and ~0.3 ms,
+and three times that in a node between plans, its caches cold). The output is what ``rclpy.serialization.serialize_message`` gives
 for the same message objects, byte for byte except the padding, which rclpy
 leaves uninitialised and this writes as zeros (tested).
 
@@ -22,12 +25,16 @@ and its elements::
         string message, string hardware_id, values[] {string key, string value}}
 """
 
+import functools
 import struct
 
 import numpy as np
 
+from ._jit import kernel
+
 #: The encapsulation header of little-endian plain CDR.
 ENCAPSULATION = b'\x00\x01\x00\x00'
+_ENCAPSULATION = np.frombuffer(ENCAPSULATION, np.uint8)     # for the kernels
 
 
 class _Writer:
@@ -70,7 +77,7 @@ def float64_multi_array(dims, rows):
 
     Parameters
     ----------
-    dims : sequence of (str, int, int)
+    dims : tuple of (str, int, int)
         ``layout.dim``: label, size, stride of each dimension.
     rows : sequence of ndarray of float64
         The data, written one array after the other (each C-contiguous).
@@ -79,6 +86,16 @@ def float64_multi_array(dims, rows):
     -------
     bytes
     """
+    rows = [np.ascontiguousarray(row, dtype='<f8') for row in rows]
+    return b''.join([_multi_array_header(dims, sum(row.size for row in rows)), *rows])
+
+
+@functools.lru_cache(maxsize=16)
+def _multi_array_header(dims, count):
+    """Return the bytes of a Float64MultiArray before its ``count`` doubles.
+
+    Cached: every plan of the same N has the same ones.
+    """
     writer = _Writer()
     writer.uint32(len(dims))
     for label, size, stride in dims:
@@ -86,11 +103,8 @@ def float64_multi_array(dims, rows):
         writer.uint32(size)
         writer.uint32(stride)
     writer.uint32(0)                                # data_offset
-    rows = [np.ascontiguousarray(row, dtype='<f8') for row in rows]
-    writer.uint32(sum(row.size for row in rows))
+    writer.uint32(count)
     writer.align(8)
-    for row in rows:
-        writer.put(memoryview(row).cast('B'))
     return writer.message()
 
 
@@ -164,7 +178,7 @@ def read_float64_multi_array(data):
     return dims, data_offset, np.frombuffer(view, '<f8', count, 4 + offset)
 
 
-def path(stamp, frame_id, seconds, nanoseconds, pose):
+def path(stamp, frame_id, stamps, rows):
     """Serialise a nav_msgs/Path whose poses all carry ``frame_id``.
 
     Parameters
@@ -172,44 +186,72 @@ def path(stamp, frame_id, seconds, nanoseconds, pose):
     stamp : (int, int)
         ``header.stamp`` as (sec, nanosec).
     frame_id : str
-    seconds, nanoseconds : ndarray of int, shape (P,)
-        Each pose's stamp.
-    pose : sequence of 7 (ndarray of float64, shape (P,), or float)
-        Position x, y, z, orientation (quaternion) x, y, z, w: each an array
-        over the poses or one float for all of them. Written straight into
-        the message's rows (no (P, 7) array in between).
+    stamps : ndarray of int64, shape (P, 2)
+        Each pose's stamp as (sec, nanosec).
+    rows : ndarray of float64, shape (P, 7)
+        Each pose's position x, y, z and orientation (quaternion) x, y, z, w.
 
     Returns
     -------
     bytes
     """
-    frame = frame_id.encode() + b'\0'
-    writer = _Writer()
-    writer.time(*stamp)
-    writer.string(frame_id)
-    count = len(seconds)
-    writer.uint32(count)
-    if count == 0:
-        return writer.message()
-    # The first pose starts 4-aligned and pads its doubles for where it starts;
-    # every later one starts 8-aligned (a pose ends with doubles), so they
-    # share one layout and numpy writes them all at once.
-    writer.time(seconds[0], nanoseconds[0])
-    writer.string(frame_id)
-    writer.put(struct.pack('<7d', *[value if isinstance(value, float) else value[0]
-                                    for value in pose]), 8)
-    # Each later pose: sec, nanosec, the frame_id's length and bytes, padding to 8, 7 doubles.
-    doubles = (12 + len(frame) + 7) // 8            # where the pose starts, in doubles
-    rest = np.zeros((count - 1, doubles + 7))
-    rest.view('<i4')[:, 0] = seconds[1:]
-    words = rest.view('<u4')
-    words[:, 1] = nanoseconds[1:]
-    words[:, 2] = len(frame)
-    rest.view(np.uint8)[:, 12:12 + len(frame)] = np.frombuffer(frame, np.uint8)
-    for column, value in enumerate(pose, doubles):
-        if not isinstance(value, float):
-            rest[:, column] = value[1:]
-        elif value:
-            rest[:, column] = value
-    writer.put(memoryview(rest).cast('B'), 8)
-    return writer.message()
+    frame = np.frombuffer(frame_id.encode() + b'\0', np.uint8)
+    buffer, size = _path_message(stamp[0], stamp[1], frame, stamps, rows)
+    return buffer[_BODY - 4:_BODY + size].tobytes()
+
+
+#: Where the message body (after the encapsulation header) starts in a kernel's
+#: buffer: 8-aligned, so that its aligned fields are aligned in memory too.
+_BODY = 8
+
+
+@kernel(inline=True)
+def _align(offset, alignment):
+    """Return ``offset`` rounded up to a multiple of ``alignment``."""
+    return (offset + alignment - 1) // alignment * alignment
+
+
+@kernel(inline=True)     # IR-inlined: as calls, these two made the pose loop 4x slower
+def _put_header(body, words, offset, sec, nanosec, frame):
+    """Write a std_msgs/Header (stamp, frame_id) at the 4-aligned ``offset`` of ``body``.
+
+    ``words`` is ``body`` viewed as uint32.
+    """
+    words[offset // 4] = np.uint32(sec & 0xFFFFFFFF)          # int32, two's complement
+    words[offset // 4 + 1] = np.uint32(nanosec)
+    words[offset // 4 + 2] = np.uint32(frame.shape[0])
+    for j in range(frame.shape[0]):
+        body[offset + 12 + j] = frame[j]
+
+
+@kernel
+def _path_message(sec, nanosec, frame, stamps, rows):
+    """Return (buffer, size): the message from ``_BODY - 4``, its body of ``size`` bytes.
+
+    The first pose starts 4-aligned and pads its doubles for where it starts;
+    every later one starts 8-aligned (a pose ends with doubles), so all the
+    poses' doubles are ``stride`` bytes apart and each later header sits the
+    same distance before them.
+    """
+    poses = rows.shape[0]
+    header = 12 + frame.shape[0]                        # a Header's bytes
+    count_at = _align(header, 4)                        # the pose count, after the header
+    first = count_at + 4                                # the first pose's header
+    doubles_at = _align(first + header, 8)              # the first pose's doubles
+    stride = _align(header, 8) + 56
+    size = first if poses == 0 else doubles_at + (poses - 1) * stride + 56
+    buffer = np.zeros(_BODY + _align(size, 8), np.uint8)    # zeros: the padding
+    for j in range(4):
+        buffer[_BODY - 4 + j] = _ENCAPSULATION[j]
+    body = buffer[_BODY:]
+    words = body.view(np.uint32)
+    doubles = body.view(np.float64)
+    _put_header(body, words, 0, sec, nanosec, frame)
+    words[count_at // 4] = np.uint32(poses)
+    for i in range(poses):
+        at = doubles_at + i * stride
+        _put_header(body, words, first if i == 0 else at - (stride - 56), stamps[i, 0],
+                    stamps[i, 1], frame)
+        for j in range(7):
+            doubles[at // 8 + j] = rows[i, j]
+    return buffer, size

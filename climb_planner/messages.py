@@ -23,13 +23,10 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 
-from . import cdr
+from . import cdr, poses
 from .inputs import check_input, REQUIRED_INPUTS
 from .model import STATE_NAMES
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
-
-#: ~/path positions are metres (REP 103); the solver's are feet.
-METRES_PER_FOOT = 0.3048
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
@@ -162,7 +159,7 @@ def trajectory_bytes(solution):
     """Return t, h, gamma, V, x of a ClimbSolution as a CDR Float64MultiArray (module doc)."""
     samples = len(solution.t)
     return cdr.float64_multi_array(
-        [(TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples)],
+        ((TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples)),
         [solution.t] + [getattr(solution, name) for name in STATE_NAMES])
 
 
@@ -185,30 +182,11 @@ def trajectory_arrays(message):
     return dict(zip(('t',) + STATE_NAMES, data.reshape(5, dims[1][1])))
 
 
-def path_indices(samples, max_poses):
-    """Return the sample indices the ~/path poses show: evenly spaced, both ends kept.
-
-    With P = min(samples, max_poses) poses the step (samples - 1) / (P - 1) is
-    at least 1, so the rounded indices are distinct and increasing.
-    """
-    count = min(samples, max_poses)
-    return np.rint(np.linspace(0, samples - 1, count)).astype(np.intp)
-
-
 def path_bytes(solution, stamp, frame_id, max_poses):
-    """Return the climb as a CDR nav_msgs/Path (see the module docstring for the mapping)."""
-    samples = len(solution.t)
-    # Every sample (a slice: views), or the decimated ones (copies).
-    indices = slice(None) if max_poses >= samples else path_indices(samples, max_poses)
-    # Pose stamps: stamp + t, to the nanosecond.
-    nanoseconds = (stamp.sec * 10 ** 9 + stamp.nanosec
-                   + np.rint(solution.t[indices] * 1e9).astype(np.int64))
-    half_pitch = 0.5 * solution.gamma[indices]
-    # Position (x, 0, h) [m]; orientation a rotation of -gamma about +y.
-    pose = (solution.x[indices] * METRES_PER_FOOT, 0.0, solution.h[indices] * METRES_PER_FOOT,
-            0.0, -np.sin(half_pitch), 0.0, np.cos(half_pitch))
-    return cdr.path((stamp.sec, stamp.nanosec), frame_id, *np.divmod(nanoseconds, 10 ** 9),
-                    pose)
+    """Return the climb as a CDR nav_msgs/Path (the mapping: module doc, ``poses``)."""
+    sec_nanosec = (stamp.sec, stamp.nanosec)
+    return cdr.path(sec_nanosec, frame_id, *poses.path_poses(
+        solution.t, solution.h, solution.gamma, solution.x, sec_nanosec, max_poses))
 
 
 def stamp_text(stamp):

@@ -1,19 +1,20 @@
-"""Compile, or load from the cache, every kernel any solve can reach.
+"""Compile, or load from the cache, every kernel a solve or a published plan can reach.
 
 ``python -m climb_planner.precompile`` does it once, e.g. as a step of a
 container image build (the cache then ships in the image; see ``_jit``). The
 node calls ``precompile()`` before it says ``ready``, so no request ever waits
 for the compiler.
 
-Every kernel has one specialisation (all arguments are float64 arrays, floats
-and ints); ``precompile`` reaches all of them by running tiny solves down every
-path: every scheme, the coarse-grid ladder, a warm start and an unreachable
-target (the reachability search). With an empty cache it compiles the RK4
-passes, rk8's linearising pass and the RK4 and rk8 marches in a second process
-while this one compiles the sweep, the Euler passes, rk8's residual pass and the
-Euler march, then Newton, loading the other's work from the cache (numba's own
-front end, not LLVM, is what costs): on two cores ~7 s instead of ~9.5 s. When the cache is
-complete (a marker file) it only loads.
+Every kernel has one specialisation (its arguments are always arrays of the
+same kinds, floats and ints); ``precompile`` reaches all of them by running
+tiny solves down every path (every scheme, the coarse-grid ladder, a warm start
+and an unreachable target: the reachability search) and writing a tiny
+~/path. With an empty cache it compiles the RK4 passes, rk8's linearising pass,
+the RK4 and rk8 marches and the ~/path writer in a second process while this
+one compiles the sweep, the Euler passes, rk8's residual pass and the Euler
+march, then Newton, loading the other's work from the cache (numba's own front
+end, not LLVM, is what costs): on two cores ~7 s instead of ~9.5 s. When the
+cache is complete (a marker file) it only loads.
 """
 
 import os
@@ -23,6 +24,7 @@ import time
 
 import numpy as np
 
+from . import cdr, poses
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 from .guess import straight_line_guess
 from .model import PAPER_AIRCRAFT
@@ -62,18 +64,25 @@ def _solve_unreachable():
         solve_climb(60000.0, 960.0, 40.0, nodes=16, scheme=scheme)
 
 
+def _build_path():
+    """Write a tiny ~/path (``poses`` and ``cdr``: what every published plan takes)."""
+    samples = np.linspace(0.0, 1.0, 3)
+    cdr.path((0, 0), 'map', *poses.path_poses(samples, samples, samples, samples, (0, 0), 2))
+
+
 def _compile_march(scheme):
     """Compile the forward march of one scheme (the reachability search)."""
     MARCHES[scheme](1.0, 0.0, 960.0, 0.0, 10.0, 4, PAPER_AIRCRAFT.kernel_constants())
 
 
 def _helper():
-    """Body of the helper process: the RK4 passes and rk8's linearising one, then two marches."""
+    """Body of the helper process: RK4 passes, rk8 linearising pass, two marches, ~/path."""
     _compile_passes(RK4)
     _compile_passes(RK8, modes=(True,))
     print(_PASSES_DONE, flush=True)
     _compile_march(RK4)
     _compile_march(RK8)
+    _build_path()
 
 
 def _start_helper():
@@ -114,6 +123,7 @@ def precompile():
         if helper is not None:
             helper.wait()               # the marches are cached (or the helper died)
         _solve_unreachable()
+        _build_path()                   # loaded: the helper wrote it
     finally:
         if helper is not None and helper.poll() is None:
             helper.kill()

@@ -19,11 +19,12 @@ needs_numba = pytest.mark.skipif(_jit.numba is None or _jit.numba.config.DISABLE
 NO_COMPILE_AFTER_PRECOMPILE = """
 import dataclasses, json
 import numpy as np
-from climb_planner import model, newton, precompile, schemes, sweep
+from climb_planner import cdr, model, newton, poses, precompile, schemes, sweep
 from climb_planner import PAPER_AIRCRAFT, solve_climb
 
 def signatures():
-    return {f'{m.__name__}.{n}': len(k.signatures) for m in (model, newton, schemes, sweep)
+    return {f'{m.__name__}.{n}': len(k.signatures)
+            for m in (cdr, model, newton, poses, schemes, sweep)
             for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
 
 precompile.precompile()
@@ -44,6 +45,12 @@ for scheme in ('euler', 'rk4', 'rk8'):
     solve_climb(37630.0, 960.0, 40.0, scheme=scheme)                          # near the bound
     solve_climb(35000.0, 960.0, 40.0, accuracy=1e-5, scheme=scheme)          # chosen steps
     solve_climb(5647.4, 1300.0, 600.0, nodes=2000, scheme=scheme)           # ladder restart
+# ~/path as the node writes it: decimated and full, frame_ids of every alignment, any stamp.
+plan = solve_climb(35000.0, 960.0, 40.0, nodes=1000)
+for max_poses in (2, 500, 1001, 1000001):
+    for frame_id in ('m', 'map', 'base_link', 'a_rather_long_frame_name'):
+        cdr.path((2 ** 31 - 1, 999999999), frame_id, *poses.path_poses(
+            plan.t, plan.h, plan.gamma, plan.x, (np.int64(7), 0), max_poses))
 print(json.dumps({'before': before, 'after': signatures()}))
 """
 
@@ -59,17 +66,17 @@ def test_every_request_finds_its_kernels_compiled():
     assert {'climb_planner.' + name for name in (
         'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
         'schemes.march_rk4', 'newton._residual_rk8', 'schemes.march_rk8', 'schemes.prolong_rk8',
-        'sweep.back_substitute')} <= compiled
+        'sweep.back_substitute', 'poses._fill_poses', 'cdr._path_message')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache).
     assert all(count <= 1 for count in result['before'].values()), result['before']
 
 
 @needs_numba
 def test_every_kernel_releases_the_gil():
-    from climb_planner import model, newton, schemes, sweep
-    kernels = [k for m in (model, newton, schemes, sweep) for k in vars(m).values()
+    from climb_planner import cdr, model, newton, poses, schemes, sweep
+    kernels = [k for m in (cdr, model, newton, poses, schemes, sweep) for k in vars(m).values()
                if hasattr(k, 'targetoptions')]
-    assert len(kernels) >= 10
+    assert len(kernels) >= 15
     assert all(k.targetoptions.get('nogil') for k in kernels)
 
 

@@ -1,9 +1,14 @@
 """Pure conversions between ClimbSolution, requests and ROS messages (no DDS)."""
 
+import hashlib
 import math
+import os
+import pathlib
+import subprocess
+import sys
 
 from builtin_interfaces.msg import Time
-from climb_planner import ClimbSolution, ClimbStatus, messages, solve_climb
+from climb_planner import ClimbSolution, ClimbStatus, messages, poses, solve_climb
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Path
 import numpy as np
@@ -12,6 +17,8 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rclpy.serialization import deserialize_message, serialize_message
 import references
 from std_msgs.msg import Float64MultiArray
+
+HERE = pathlib.Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope='module')
@@ -112,7 +119,7 @@ def test_foreign_layout_is_refused(solution):
 
 @pytest.mark.parametrize('samples, max_poses', [(10001, 1000), (11, 1000), (5, 2), (1001, 1000)])
 def test_path_indices_are_even_and_keep_both_ends(samples, max_poses):
-    indices = messages.path_indices(samples, max_poses)
+    indices = poses.path_indices(samples, max_poses)
     assert len(indices) == min(samples, max_poses)
     assert indices[0] == 0 and indices[-1] == samples - 1
     steps = np.diff(indices)
@@ -122,7 +129,7 @@ def test_path_indices_are_even_and_keep_both_ends(samples, max_poses):
 def test_path_matches_the_solution(solution):
     stamp = Time(sec=100, nanosec=999_000_000)
     message = path(solution, stamp, 'map', 100)
-    indices = messages.path_indices(solution.nodes + 1, 100)
+    indices = poses.path_indices(solution.nodes + 1, 100)
     assert message.header.frame_id == 'map' and message.header.stamp == stamp
     assert len(message.poses) == 100
     for pose, index in zip(message.poses, indices):
@@ -269,6 +276,27 @@ def test_path_bytes_decimated_and_full(samples, max_poses):
     stamp = Time(sec=12, nanosec=345)
     reference = references.path_message(s.t, s.h, s.gamma, s.x, stamp, 'map', max_poses)
     assert_same_cdr(messages.path_bytes(s, stamp, 'map', max_poses), reference)
+
+
+def path_digest():
+    """Return a SHA-256 of ~/path bytes over decimations, frame_id alignments and stamps."""
+    digest = hashlib.sha256()
+    for samples, max_poses in ((2, 500), (37, 5), (1001, 1001), (10_001, 500)):
+        s = synthetic(samples, seed=samples)
+        for frame_id in ('m', 'map', 'odom_1', 'a_rather_long_frame_name'):
+            digest.update(messages.path_bytes(s, Time(sec=samples, nanosec=999_999_000),
+                                              frame_id, max_poses))
+    return digest.hexdigest()
+
+
+def test_path_bytes_are_the_same_without_numba():
+    """NUMBA_DISABLE_JIT=1 runs the ~/path kernels as plain Python: the same bytes."""
+    code = f'import sys; sys.path.insert(0, {str(HERE)!r}); import test_messages as t; ' \
+        'print(t.path_digest())'
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          env=dict(os.environ, NUMBA_DISABLE_JIT='1'), timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == path_digest()
 
 
 @pytest.mark.parametrize('seed', range(6))

@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from climb_planner import messages, solve_climb
+from climb_planner import messages, poses, solve_climb
 from climb_planner.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
@@ -62,7 +62,7 @@ def test_reason_reports_the_plan(paper_plan):
 def test_path_matches_the_arrays(paper_plan):
     _, trajectory, path = paper_plan
     arrays = messages.trajectory_arrays(trajectory)
-    indices = messages.path_indices(10001, 500)
+    indices = poses.path_indices(10001, 500)
     assert path.header.frame_id == 'map'
     assert len(path.poses) == len(indices) == 500
     # Metres (REP 103); ~/trajectory stays in the paper's feet.
@@ -364,7 +364,7 @@ def plans():
 
 
 def huge_trajectory():
-    cdr.float64_multi_array([('t,h,gamma,V,x', 5, 5_000_005), ('sample', 1_000_001, 1_000_001)],
+    cdr.float64_multi_array((('t,h,gamma,V,x', 5, 5_000_005), ('sample', 1_000_001, 1_000_001)),
                             huge)
 
 
