@@ -6,9 +6,10 @@ publisher sends the bytes as they are (``Publisher.publish`` takes ``bytes``):
 a Float64MultiArray is its header (cached) joined with its rows; a nav_msgs/Path
 is written pose by pose by a kernel (``_jit``: ~15 us for 500 poses, ~0.1 ms
 for 10001, where a dozen numpy operations a message took ~40 us and ~0.3 ms,
-and three times that in a node between plans, its caches cold). The output is what ``rclpy.serialization.serialize_message`` gives
-for the same message objects, byte for byte except the padding, which rclpy
-leaves uninitialised and this writes as zeros (tested).
+and three times that in a node between plans, its caches cold). The output is
+what ``rclpy.serialization.serialize_message`` gives for the same message
+objects, byte for byte except the padding, which rclpy leaves uninitialised and
+this writes as zeros (tested).
 
 CDR as ROS 2 sends it (XCDR1, little endian): the 4-byte encapsulation header
 ``00 01 00 00``, then the fields in declaration order, each aligned to its own
