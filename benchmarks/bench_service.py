@@ -14,6 +14,10 @@ message it takes costs it ~260 page faults, which cost more than the message
 - the plan overhead (round trip - solve_time_s the node reports), p50 and p99,
   paper case back to back, with the default path and with the full path, and
   its ratio to the floor;
+- the same for ``standin_node.py``: this node with its per-plan work cut to
+  the solve (bytes built once at start, no parsing, no /diagnostics), what
+  DDS, rclpy, the two topics and the solve's after-effects cost alone: the
+  planner's overhead minus the stand-in's is the node's own work;
 - a 10^6-node plan: round trip against its solve time (the first one, which
   touches its memory for the first time, reported apart);
 - what building the two messages costs in this process (CDR bytes by numpy).
@@ -39,6 +43,9 @@ from climb_planner.client import plan_request  # noqa: E402
 from climb_planner.node import keep_freed_memory  # noqa: E402
 import rclpy  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
+
+#: The stand-in node's command (see its docstring).
+STANDIN = [sys.executable, os.path.join(HERE, 'standin_node.py')]
 
 
 def percentile(values, q):
@@ -81,14 +88,15 @@ def plans(client, request, calls):
     return round_trips, solves
 
 
-def series(calls, path_max_poses=None, big=False, topics=True, blocks=10):
-    """Run one planner; return its figures.
+def series(calls, path_max_poses=None, big=False, topics=True, blocks=10, program=None):
+    """Run one planner (or ``program``: the stand-in); return its figures.
 
     The floor and the plans are measured in alternating blocks, so that both
     see the machine as it is at the moment (its speed drifts by ~15%).
     """
     ros_args = [] if path_max_poses is None else ['-p', f'path_max_poses:={path_max_poses}']
-    with running_planner(*ros_args, raw=True, diagnostics=False, topics=topics) as (_, client):
+    with running_planner(*ros_args, program=program, raw=True, diagnostics=False,
+                         topics=topics) as (_, client):
         paper = plan_request(PAPER)
         plans(client, paper, 5)                                      # warm-up
         figures = {'floor': [], 'plans': ([], [])}
@@ -121,7 +129,9 @@ def main():
     rclpy.init()
     try:
         default = series(args.calls, big=True)
+        standin = series(args.calls, program=STANDIN)
         full = series(args.calls, path_max_poses=10001)
+        full_standin = series(args.calls, path_max_poses=10001, program=STANDIN)
         unsubscribed = series(args.calls, topics=False)
         full_unsubscribed = series(args.calls, path_max_poses=10001, topics=False)
     finally:
@@ -130,7 +140,9 @@ def main():
     print(f'~/plan, paper case (N = 10000), {args.calls} calls back to back; '
           'the client takes both topics as raw CDR')
     for label, figures in (('default path (500 poses)', default),
+                           ('stand-in node (solve, bytes built once), default path', standin),
                            ('full path (10001 poses)', full),
+                           ('stand-in node, full path', full_standin),
                            ('default path, client not subscribed to the topics', unsubscribed),
                            ('full path, client not subscribed', full_unsubscribed)):
         round_trips, solves = figures['plans']

@@ -21,11 +21,17 @@ from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
 
 
-def node_command(*ros_args):
-    """Return the planner command: its console script, or ``python -m`` when not on PATH."""
-    script = shutil.which('climb_planner_node')
-    command = [script] if script else [sys.executable, '-m', 'climb_planner.entry']
-    return command + (['--ros-args', *ros_args] if ros_args else [])
+def node_command(*ros_args, program=None):
+    """Return the command that starts the planner with ``ros_args``.
+
+    The planner is its console script, or ``python -m`` when that is not on
+    PATH; ``program`` (a command as a list, e.g. a benchmark's stand-in node)
+    replaces it.
+    """
+    if program is None:
+        script = shutil.which('climb_planner_node')
+        program = [script] if script else [sys.executable, '-m', 'climb_planner.entry']
+    return program + (['--ros-args', *ros_args] if ros_args else [])
 
 
 def tool_command():
@@ -41,10 +47,10 @@ class PlannerProcess:
     pipe nobody reads fills up and blocks it.
     """
 
-    def __init__(self, *ros_args):
+    def __init__(self, *ros_args, program=None):
         self.out = tempfile.TemporaryFile('w+')
         self.err = tempfile.TemporaryFile('w+')
-        self.process = subprocess.Popen(node_command(*ros_args), stdout=self.out,
+        self.process = subprocess.Popen(node_command(*ros_args, program=program), stdout=self.out,
                                         stderr=self.err, text=True, env=dict(os.environ))
 
     def output(self):
@@ -200,9 +206,9 @@ class PlannerClient:
 
 
 @contextlib.contextmanager
-def running_planner(*ros_args, planner='/climb_planner', **client_options):
-    """Start a planner process and a client for it; yield both, stop both afterwards."""
-    process = PlannerProcess(*ros_args)
+def running_planner(*ros_args, planner='/climb_planner', program=None, **client_options):
+    """Start a planner process (``node_command``) and a client for it; yield both, stop both."""
+    process = PlannerProcess(*ros_args, program=program)
     client = PlannerClient(planner=planner, **client_options)
     try:
         client.wait_for_planner()
