@@ -38,6 +38,16 @@ ENCAPSULATION = b'\x00\x01\x00\x00'
 _ENCAPSULATION = np.frombuffer(ENCAPSULATION, np.uint8)     # for the kernels
 
 
+@functools.lru_cache(maxsize=1024)
+def _string(text, misalignment):
+    """Return a CDR string (its length, bytes and NUL) after the padding that 4-aligns it.
+
+    Cached: a /diagnostics message repeats most of its keys and values.
+    """
+    data = text.encode() + b'\0'
+    return bytes(-misalignment % 4) + struct.pack('<I', len(data)) + data
+
+
 class _Writer:
     """Collect CDR fields, padded to their alignment; ``parts`` joins into the message."""
 
@@ -64,10 +74,14 @@ class _Writer:
         self.put(struct.pack('<iI', sec, nanosec), 4)
 
     def string(self, text):
-        data = text.encode() + b'\0'
-        padding = -self.offset % 4
-        self.parts.append(bytes(padding) + struct.pack('<I', len(data)) + data)
-        self.offset += padding + 4 + len(data)
+        self.strings((text,))
+
+    def strings(self, texts):
+        """Append strings one after the other."""
+        for text in texts:
+            data = _string(text, self.offset % 4)
+            self.parts.append(data)
+            self.offset += len(data)
 
     def message(self):
         return b''.join(self.parts)
@@ -130,12 +144,9 @@ def diagnostic_array(stamp, statuses):
     writer.uint32(len(statuses))
     for level, name, message, hardware_id, values in statuses:
         writer.put(bytes((level,)))
-        for text in (name, message, hardware_id):
-            writer.string(text)
+        writer.strings((name, message, hardware_id))
         writer.uint32(len(values))
-        for key, value in values:
-            writer.string(key)
-            writer.string(value)
+        writer.strings([text for pair in values for text in pair])
     return writer.message()
 
 
