@@ -83,14 +83,17 @@ def _type_label(code):
 
 
 def _misplaced_value(value):
-    """Return (field, content) of a field set other than the one ``value.type`` reads, or None."""
+    """Return (field, content) of a field set other than the one ``value.type`` reads, or None.
+
+    A field is set when it is not its default: every default (False, 0, 0.0, '',
+    an empty array) is falsy and every other value truthy (NaN too).
+    """
     own = _VALUE_FIELDS.get(value.type)
     for field in _VALUE_FIELDS.values():
-        held = getattr(value, field)
-        is_set = (held != type(held)() if isinstance(held, (bool, int, float, str))
-                  else len(held) > 0)
-        if field != own and is_set:
-            return field, held
+        if field != own:
+            held = getattr(value, field)
+            if held:
+                return field, held
     return None
 
 
