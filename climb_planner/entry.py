@@ -3,13 +3,16 @@
 This module imports nothing heavy: it installs the SIGINT/SIGTERM handlers
 before rclpy, numpy and numba are imported (about half a second), so that a
 signal in that window is not lost. That matters for a node started with ``&``
-by a non-interactive shell, which starts it with SIGINT ignored.
+by a non-interactive shell, which starts it with SIGINT ignored. The process's
+malloc settings come next, before any import starts a thread (``memory``).
 """
 
 import contextlib
 import os
 import signal
 import sys
+
+from .memory import keep_freed_memory
 
 
 class StopSignals:
@@ -73,6 +76,7 @@ class StopSignals:
 def node():
     """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
     signals = StopSignals()
+    keep_freed_memory()             # before any thread exists (``memory``)
     try:
         # The kernels first, before rclpy is even imported: with the ROS libraries
         # loaded, numba compiles ~20% slower (measured: 4.6 s against 3.8 s).

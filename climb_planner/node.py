@@ -17,7 +17,6 @@ each change, not in every plan.
 """
 
 import contextlib
-import ctypes
 import os
 import sys
 import threading
@@ -43,6 +42,7 @@ from std_msgs.msg import Float64MultiArray
 from . import messages
 from .entry import StopSignals
 from .inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
+from .memory import keep_freed_memory
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 from .precompile import precompile
 from .solver import solve_climb
@@ -104,39 +104,6 @@ DECLARED_PARAMETERS = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARA
 STOP_TIMEOUT = 1.5
 #: Seconds between two /diagnostics messages (one more follows every request).
 DIAGNOSTICS_PERIOD = 1.0
-
-
-#: glibc malloc settings of the node's process, as (mallopt parameter, value):
-#: M_MMAP_MAX 0, every block comes from the heap (none from mmap); and
-#: M_TRIM_THRESHOLD, up to 64 MiB of freed memory at the top of the heap stay
-#: in the process.
-MALLOC_SETTINGS = ((-4, 0), (-1, 64 << 20))
-
-
-def keep_freed_memory():
-    """Let the arrays a plan frees serve the next plan; True if glibc took the settings.
-
-    By default glibc gives a freed block above 128 KiB back to the system (and
-    trims the heap), so the next plan's arrays page-fault in afresh: measured
-    740 page faults a plan with a full-resolution ~/path, which cost its
-    path_bytes half its time and slowed the solve; and a block above 32 MiB
-    (glibc's highest mmap threshold) always comes from a fresh mmap: 9,800
-    faults for each copy of a 40 MB trajectory (N = 10^6), whose bytes took
-    20 ms instead of 6. With MALLOC_SETTINGS a steady stream of plans reuses
-    the same memory. The price: memory freed inside the heap stays in the
-    process. After 180 plans of N = 10^3 to 10^6 in random order its
-    resident memory levels off at 577-615 MiB instead of 497-506 (two runs
-    each of ``benchmarks/bench_memory.py``) and grows no more: later plans
-    reuse it. Process-wide: the node calls it for its own process; the
-    library never does.
-    """
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):        # not glibc
-        return False
-    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
-    taken = [mallopt(parameter, value) for parameter, value in MALLOC_SETTINGS]   # each one
-    return taken == [1] * len(MALLOC_SETTINGS)
 
 
 class _Settings(NamedTuple):
@@ -415,7 +382,7 @@ def main(args=None, signals=None):
     on a signal only wakes ``serve``, which stops the node in order.
     """
     signals = signals or StopSignals()
-    keep_freed_memory()
+    keep_freed_memory()     # made already by the console script, before any thread existed
     try:
         precompile()
     except KeyboardInterrupt:       # a signal during start-up

@@ -69,6 +69,11 @@ class PlannerProcess:
                     return int(line.split()[1]) / 1024
         raise RuntimeError('no VmRSS')
 
+    def minor_faults(self):
+        """Return the page faults the node has taken so far (minflt), from /proc."""
+        with open(f'/proc/{self.process.pid}/stat') as stat:
+            return int(stat.read().rsplit(')', 1)[1].split()[7])
+
     def wait_for_output(self, text, timeout=120.0):
         """Block until ``text`` is in the node's output (True) or it exits or times out."""
         deadline = time.monotonic() + timeout

@@ -338,55 +338,100 @@ def test_use_sim_time_can_be_set_at_runtime_and_takes_effect(planner):
     assert not unknown.successful        # rclpy refuses undeclared names itself
 
 
+def test_big_plans_fault_no_memory_in(planner):
+    """A repeated plan of N = 10^6 takes its memory from the last one's: no page faults.
+
+    The console script makes the malloc settings before any thread exists:
+    measured 0-7 faults a plan, ~10,200 when they came after numpy's import.
+    """
+    process, tester = planner
+    request = {**PAPER, 'nodes': 1_000_000}
+    for _ in range(2):                                      # the first touches
+        assert tester.plan(request, timeout=300).successful
+    before = process.minor_faults()
+    for _ in range(3):
+        assert tester.plan(request, timeout=300).successful
+    assert process.minor_faults() - before < 3 * 1000
+
+
 FAULTS_SCRIPT = '''
-import resource, sys
+import queue, resource, sys, threading
+from climb_planner.memory import keep_freed_memory
+kept = keep_freed_memory() if sys.argv[1] == 'kept' else None     # before numpy's threads
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from climb_planner import cdr, messages, solve_climb
-from climb_planner.node import keep_freed_memory
 
 solution = solve_climb(35000.0, 960.0, 40.0)
-huge = [np.zeros(1_000_001)] * 5            # the data of an N = 10^6 trajectory, 40 MB
+DIMS = (('t,h,gamma,V,x', 5, 5_000_005), ('sample', 1_000_001, 1_000_001))
 
 
-def faults(build, count):
-    """Page faults of ``count`` calls of build()."""
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for _ in range(count):
-        build()
-    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-
-
-def plans():
-    """The messages of a plan with a full-resolution path."""
+def paper_plan():
+    """The messages of a paper-case plan with a full-resolution path."""
     messages.trajectory_bytes(solution)
     messages.path_bytes(solution, Time(sec=1), 'map', 10001)
 
 
-def huge_trajectory():
-    cdr.float64_multi_array((('t,h,gamma,V,x', 5, 5_000_005), ('sample', 1_000_001, 1_000_001)),
-                            huge)
+def big_plan():
+    """What a plan of N = 10^6 allocates: its state, Newton's work, its 40 MB trajectory."""
+    u = np.ones((5, 1_000_001))
+    work = np.ones(12_000_000)          # 96 bytes a sample
+    cdr.float64_multi_array(DIMS, u)
+    del work
 
 
-faults(plans, 1), faults(huge_trajectory, 1)
-default = faults(plans, 20), faults(huge_trajectory, 5)
-kept = keep_freed_memory()
-faults(plans, 1), faults(huge_trajectory, 1)
-print(*default, kept, faults(plans, 20), faults(huge_trajectory, 5))
+class Pool:
+    """Four threads taking turns, as the executor's threads take a node's plans."""
+
+    def __init__(self):
+        self.inbox = [queue.SimpleQueue() for _ in range(4)]
+        self.outbox = queue.SimpleQueue()
+        for inbox in self.inbox:
+            threading.Thread(target=self.serve, args=(inbox,), daemon=True).start()
+
+    def serve(self, inbox):
+        while True:
+            build = inbox.get()
+            before = resource.getrusage(resource.RUSAGE_THREAD).ru_minflt
+            build()
+            self.outbox.put(resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before)
+
+    def faults(self, build, count):
+        """Page faults of ``count`` calls of build(), thread after thread."""
+        total = 0
+        for call in range(count):
+            self.inbox[call % 4].put(build)
+            total += self.outbox.get()
+        return total
+
+
+pool = Pool()
+pool.faults(paper_plan, 4), pool.faults(big_plan, 4)          # each thread's first touch
+print(kept, pool.faults(paper_plan, 20), pool.faults(big_plan, 8))
 '''
 
 
-def test_the_node_process_reuses_the_memory_plans_free():
-    """By default glibc gives a plan's big arrays back to the system: faults in every plan."""
-    done = subprocess.run([sys.executable, '-c', FAULTS_SCRIPT], capture_output=True,
-                          text=True, timeout=120)
+def plan_faults(settings):
+    """Return (whether glibc took the settings, faults of 20 paper plans, of 8 big ones)."""
+    done = subprocess.run([sys.executable, '-c', FAULTS_SCRIPT, settings], capture_output=True,
+                          text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    default, default_huge, kept, faults, faults_huge = done.stdout.split()
+    kept, paper, big = done.stdout.split()
+    return kept, int(paper), int(big)
+
+
+def test_the_node_process_reuses_the_memory_plans_free():
+    """Plans on the executor's threads take turns: with the settings no plan faults memory in.
+
+    By default a block above 32 MiB comes from a fresh mmap, and every thread
+    has an arena of its own, whose heaps glibc gives back when wholly free:
+    measured ~10,000 faults a plan of N = 10^6 (its 40 MB trajectory alone is
+    9,766 pages of 4 kB; ~20 where transparent huge pages are always on), and
+    as many with the first two settings alone, without M_ARENA_MAX 1.
+    """
+    kept, paper, big = plan_faults('kept')
     if kept != 'True':
         pytest.skip('not glibc: mallopt is not there')
-    assert int(default) > 20 * 100                  # > 100 page faults a plan by default
-    assert int(faults) < 20                         # under one a plan
-    # 40 MB is above glibc's highest mmap threshold: each copy maps fresh memory and faults it
-    # in (9,766 pages of 4 kB; ~20 where transparent huge pages are always on).
-    assert int(default_huge) > 5 * 10
-    assert int(faults_huge) < 5
+    assert paper < 20 and big < 8                   # under one a plan
+    assert plan_faults('default')[2] > 8 * 10
