@@ -45,7 +45,7 @@ DEFAULT_MALLOC = '--default-malloc' in sys.argv
 if not DEFAULT_MALLOC:
     keep_freed_memory()
 
-from builtin_interfaces.msg import Time  # noqa: E402
+from builtin_interfaces.msg import Time  # noqa: E402, I100 (after the malloc settings)
 from climb_planner import messages, solve_climb  # noqa: E402
 from climb_planner.client import plan_request  # noqa: E402
 import rclpy  # noqa: E402
