@@ -1,5 +1,6 @@
 """The node end to end: its own process, called over Fast DDS on loopback by a test node."""
 
+import pathlib
 import subprocess
 import sys
 
@@ -336,6 +337,23 @@ def test_use_sim_time_can_be_set_at_runtime_and_takes_effect(planner):
     assert float(stamp) > 1e9                               # wall time again
     unknown = tester.set_parameter(raw_parameter('no_such_thing', BOOL, bool_value=True))
     assert not unknown.successful        # rclpy refuses undeclared names itself
+
+
+BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / 'benchmarks'
+STANDIN = [sys.executable, str(BENCHMARKS / 'standin_node.py')]
+
+
+def test_the_benchmark_stand_in_publishes_what_the_planner_does(ros):
+    """bench_service's baseline: the planner's node, its plans cut to a solve and fixed bytes."""
+    with running_planner(program=STANDIN, raw=True) as (_, tester):
+        result = tester.plan(PAPER)
+        assert result.successful
+        assert float(messages.parse_reason(result.reason)['solve_time_s']) > 0
+        assert tester.spin_until(lambda: tester.trajectories and tester.paths)
+        assert messages.matches(result.reason, tester.trajectories[-1])
+        expected = solve_climb(**PAPER)
+        np.testing.assert_array_equal(messages.trajectory_arrays(tester.trajectories[-1])['gamma'],
+                                      expected.gamma)
 
 
 def test_big_plans_fault_no_memory_in(planner):
