@@ -7,8 +7,9 @@ REP 103 wants) and its orientation the pitch gamma: a rotation of -gamma about
 +y, the quaternion (0, -sin(gamma / 2), 0, cos(gamma / 2)), so a climb points
 the pose's x axis up. ``cdr.path`` writes them as a nav_msgs/Path.
 
-Kernels (``_jit``), one pass over the poses: numpy's dozen array operations
-cost ~10 us each in a node between plans (cold caches), these ~1 us. No ROS here.
+Kernels (``_jit``), one pass over the poses, where numpy took a dozen array
+operations: with ``cdr.path``, 500 poses ~15 us against ~37 (in a node between
+plans, its caches cold, ~70 against ~170). No ROS here.
 """
 
 import math
