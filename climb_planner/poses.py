@@ -23,17 +23,12 @@ METRES_PER_FOOT = 0.3048
 NANOSECONDS = 1_000_000_000
 
 
-@kernel(inline=True)
-def _sample(i, samples, count):
-    """Return the sample pose i of ``count`` shows: round(i (samples - 1) / (count - 1))."""
-    return np.int64(np.rint(i * (samples - 1) / (count - 1))) if count > 1 else np.int64(0)
-
-
 @kernel
 def _fill_indices(indices, samples):
-    """``indices[i]`` = the sample pose i shows, for every pose."""
-    for i in range(indices.shape[0]):
-        indices[i] = _sample(i, samples, indices.shape[0])
+    """``indices[i]`` = round(i (samples - 1) / (P - 1)): the sample pose i of P shows."""
+    count = indices.shape[0]
+    for i in range(count):
+        indices[i] = np.rint(i * (samples - 1) / (count - 1)) if count > 1 else 0
 
 
 def path_indices(samples, max_poses):
