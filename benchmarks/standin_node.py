@@ -19,21 +19,21 @@ from rcl_interfaces.msg import SetParametersResult
 
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
 #: The field of the reason replaced with each plan's solve time.
-SOLVE_TIME = 'solve_time_s=0.000000'
+SOLVE_TIME = 'solve_time_s=0.0'
 
 
 class StandIn(node.ClimbPlannerNode):
     """ClimbPlannerNode whose plans only solve and publish bytes built at start."""
 
-    def __init__(self):
-        super().__init__()
+    def open(self):
+        super().open()
         plan = solve_climb(**PAPER)
         stamp = Time(sec=1)
         poses = self.get_parameter('path_max_poses').value
         self._messages = (messages.trajectory_bytes(plan),
                           messages.path_bytes(plan, stamp, 'map', poses))
         self._reason = messages.plan_reason(
-            1, stamp, plan).replace(f'solve_time_s={plan.solve_time_s:.6f}', SOLVE_TIME)
+            1, stamp, plan).replace(f'solve_time_s={plan.solve_time_s!r}', SOLVE_TIME)
 
     def _plan_now(self, request, response):
         solution = solve_climb(**PAPER)
@@ -41,7 +41,7 @@ class StandIn(node.ClimbPlannerNode):
         self._trajectory.publish(trajectory)
         self._path.publish(path)
         response.result = SetParametersResult(successful=True, reason=self._reason.replace(
-            SOLVE_TIME, f'solve_time_s={solution.solve_time_s:.6f}'))
+            SOLVE_TIME, f'solve_time_s={solution.solve_time_s!r}'))
         return response
 
 

@@ -33,6 +33,10 @@ except ImportError:  # the kernels then run as plain Python (as NUMBA_DISABLE_JI
 
 PACKAGE_DIRECTORY = pathlib.Path(__file__).resolve().parent
 
+#: Why the kernels run as plain Python (a few hundred times slower), or None: compiled.
+INTERPRETED_BECAUSE = ('numba is not installed' if _njit is None else
+                       'NUMBA_DISABLE_JIT is set' if numba.config.DISABLE_JIT else None)
+
 
 def cache_key():
     """Return a short hash of this package's sources, the numba and the Python version."""

@@ -209,6 +209,9 @@ def path(stamp, frame_id, stamps, rows):
     bytes
     """
     frame = np.frombuffer(frame_id.encode() + b'\0', np.uint8)
+    # The doubles' bytes in little-endian order, read as native doubles: the kernel
+    # copies them as they are (a no-op on a little-endian machine).
+    rows = np.ascontiguousarray(rows, dtype='<f8').view(np.float64)
     buffer, size = _path_message(stamp[0], stamp[1], frame, stamps, rows)
     return buffer[_BODY - 4:_BODY + size].tobytes()
 
@@ -224,15 +227,19 @@ def _align(offset, alignment):
     return (offset + alignment - 1) // alignment * alignment
 
 
-@kernel(inline=True)     # IR-inlined: as calls, these two made the pose loop 4x slower
-def _put_header(body, words, offset, sec, nanosec, frame):
-    """Write a std_msgs/Header (stamp, frame_id) at the 4-aligned ``offset`` of ``body``.
+@kernel(inline=True)
+def _put_uint32(body, offset, value):
+    """Write ``value`` as a little-endian uint32 at ``offset`` of ``body`` (bytes)."""
+    for j in range(4):
+        body[offset + j] = np.uint8((value >> (8 * j)) & 0xFF)
 
-    ``words`` is ``body`` viewed as uint32.
-    """
-    words[offset // 4] = np.uint32(sec & 0xFFFFFFFF)          # int32, two's complement
-    words[offset // 4 + 1] = np.uint32(nanosec)
-    words[offset // 4 + 2] = np.uint32(frame.shape[0])
+
+@kernel(inline=True)     # IR-inlined: as calls, these made the pose loop 4x slower
+def _put_header(body, offset, sec, nanosec, frame):
+    """Write a std_msgs/Header (stamp, frame_id) at the 4-aligned ``offset`` of ``body``."""
+    _put_uint32(body, offset, sec & 0xFFFFFFFF)                # int32, two's complement
+    _put_uint32(body, offset + 4, nanosec)
+    _put_uint32(body, offset + 8, frame.shape[0])
     for j in range(frame.shape[0]):
         body[offset + 12 + j] = frame[j]
 
@@ -257,13 +264,12 @@ def _path_message(sec, nanosec, frame, stamps, rows):
     for j in range(4):
         buffer[_BODY - 4 + j] = _ENCAPSULATION[j]
     body = buffer[_BODY:]
-    words = body.view(np.uint32)
-    doubles = body.view(np.float64)
-    _put_header(body, words, 0, sec, nanosec, frame)
-    words[count_at // 4] = np.uint32(poses)
+    doubles = body.view(np.float64)         # ``rows`` holds little-endian bytes already
+    _put_header(body, 0, sec, nanosec, frame)
+    _put_uint32(body, count_at, poses)
     for i in range(poses):
         at = doubles_at + i * stride
-        _put_header(body, words, first if i == 0 else at - (stride - 56), stamps[i, 0],
+        _put_header(body, first if i == 0 else at - (stride - 56), stamps[i, 0],
                     stamps[i, 1], frame)
         for j in range(7):
             doubles[at // 8 + j] = rows[i, j]

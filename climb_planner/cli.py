@@ -3,7 +3,8 @@
 Exit status (``EXIT_*``): 0 converged; 1 solved but not converged (or the
 target is unreachable); 2 invalid input; 3 an I/O or environment problem (a file
 that cannot be written, ROS 2 not installed, no node answering). Every error is
-one line on stderr, never a traceback.
+one line on stderr, never a traceback; a closed standard output (``| head -1``)
+ends it quietly with status 141, as SIGPIPE ends a Unix tool.
 """
 
 import argparse
@@ -12,6 +13,7 @@ import dataclasses
 import importlib.metadata
 import json
 import math
+import os
 import sys
 
 from .inputs import DEFAULTS, REQUIRED_INPUTS
@@ -20,6 +22,8 @@ from .precompile import precompile
 from .solver import solve_climb
 
 EXIT_CONVERGED, EXIT_NOT_CONVERGED, EXIT_INVALID, EXIT_ENVIRONMENT = 0, 1, 2, 3
+#: Standard output closed by its reader: the status of a process killed by SIGPIPE.
+EXIT_CLOSED_OUTPUT = 128 + 13
 
 #: Options shared by both commands: (flag, type, help). They map to
 #: ``solve_climb`` keyword arguments and to the node's request fields; the
@@ -142,6 +146,21 @@ def _finite(value):
     return float(value) if value is not None and math.isfinite(value) else None
 
 
+def _summary(converged, status, message, values, initial=None, final=None):
+    """Return the JSON-ready summary of a plan (``summary``'s keys, units in ``units``)."""
+    return {
+        'converged': converged, 'status': status, 'message': message,
+        'highest_reachable': _finite(values['highest_reachable']),
+        'iterations': values['iterations'],
+        'residual': _finite(values['residual']),
+        'update': _finite(values['update']),
+        'error_estimate': _finite(values['error_estimate']),
+        'solve_time_s': values['solve_time_s'],
+        'nodes': values['nodes'], 'scheme': values['scheme'], 'horizon': values['horizon'],
+        'initial': initial, 'final': final, 'units': UNITS,
+    }
+
+
 def summary(solution):
     """Return the JSON-ready summary of a ClimbSolution (units in ``units``).
 
@@ -149,39 +168,24 @@ def summary(solution):
     null (the arrays hold the last Newton iterate, which is not a climb).
     """
     converged = solution.converged
-    return {
-        'converged': converged,
-        'status': solution.status.value,
-        'message': solution.message,
-        'highest_reachable': _finite(solution.highest_reachable),
-        'iterations': solution.iterations,
-        'residual': _finite(solution.residual),
-        'update': _finite(solution.update),
-        'error_estimate': _finite(solution.error_estimate),
-        'solve_time_s': solution.solve_time_s,
-        'nodes': solution.nodes,
-        'scheme': solution.scheme,
-        'horizon': float(solution.t[-1]),
-        'initial': solution.state(0) if converged else None,
-        'final': solution.state(-1) if converged else None,
-        'units': UNITS,
-    }
+    values = {name: getattr(solution, name) for name in (
+        'highest_reachable', 'iterations', 'residual', 'update', 'error_estimate',
+        'solve_time_s', 'nodes', 'scheme')}
+    values['horizon'] = float(solution.t[-1])
+    return _summary(converged, solution.status.value, solution.message, values,
+                    solution.state(0) if converged else None,
+                    solution.state(-1) if converged else None)
 
 
-def refusal_summary(error, inputs):
+def failure_summary(error):
     """Return the summary of a plan the node answered as failed (``client.CallError``)."""
-    return {'converged': False, 'status': error.status, 'message': error.message,
-            'highest_reachable': None, 'iterations': None, 'residual': None, 'update': None,
-            'error_estimate': None, 'solve_time_s': None, 'nodes': inputs.get('nodes'),
-            'scheme': inputs.get('scheme'),
-            'horizon': inputs.get('horizon'), 'initial': None, 'final': None, 'units': UNITS}
+    return _summary(False, error.status, error.message, error.fields)
 
 
 def describe(summary_):
     """Return a few human-readable lines about a summary (``summary``)."""
     head = f"{summary_['status']}: {summary_['message']}"
-    details = [f"scheme {summary_['scheme'] or '(node default)'}",
-               f"N = {summary_['nodes'] if summary_['nodes'] is not None else '(node default)'}"]
+    details = [f"scheme {summary_['scheme']}", f"N = {summary_['nodes']}"]
     if summary_['solve_time_s'] is not None:
         details.insert(0, f"solve {summary_['solve_time_s'] * 1e3:.2f} ms")
     if summary_['error_estimate'] is not None:
@@ -295,15 +299,30 @@ def _call(args):
         solution = call_planner(inputs, node=args.node, timeout=args.timeout)
     except CallError as error:
         if error.kind == 'invalid':
-            raise UsageError(str(error)) from None
+            raise UsageError(error.message) from None     # as ``solve`` says it
         if error.kind == 'unavailable':
             raise EnvironmentProblem(str(error)) from None
-        return report(refusal_summary(error, inputs), None, args)
+        return report(failure_summary(error), None, args)
     return report(summary(solution), solution, args)
 
 
 def main(argv=None):
-    """Entry point of the ``climb_planner`` console script; return the exit status."""
+    """Entry point of the ``climb_planner`` console script; return the exit status.
+
+    A reader that goes away (``| head -1``, ``| true``) ends the command quietly
+    with status EXIT_CLOSED_OUTPUT, as a Unix tool killed by SIGPIPE ends.
+    """
+    try:
+        status = _run(argv)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # Python would try to flush stdout again at exit, and report that failure.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_CLOSED_OUTPUT
+    return status
+
+
+def _run(argv):
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

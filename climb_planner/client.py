@@ -1,7 +1,6 @@
 """Call a running climb_planner node as any other ROS 2 node would (``climb_planner call``)."""
 
 import os
-import re
 import time
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -17,26 +16,31 @@ from .node import LATCHED, REQUESTS
 class CallError(RuntimeError):
     """The call did not produce a plan; ``kind`` says why.
 
-    ``'invalid'``: the node refused the request (the reason names the field);
-    ``'failed'``: it planned, and the plan did not converge (``status`` and
-    ``message`` are the solver's, e.g. 'unreachable'); ``'unavailable'``: no
+    ``'invalid'``: the node refused the request (``message`` names the field and
+    the rule); ``'failed'``: it planned, and the plan did not converge
+    (``status`` and ``message`` are the solver's, e.g. 'unreachable', and
+    ``fields`` the plan's ``messages.FAILURE_FIELDS``); ``'unavailable'``: no
     node, no answer in time, or an internal error of the node.
     """
 
-    _FAILED = re.compile(r'^plan failed \((\w+)\): (.*)$')
+    _INVALID = 'invalid request: '
 
     def __init__(self, reason, kind='unavailable'):
         super().__init__(reason)
         self.kind = kind
-        failed = self._FAILED.match(reason)
-        self.status, self.message = failed.groups() if failed else (None, reason)
+        self.status, self.message, self.fields = None, reason, {}
+        failed = messages.parse_failure(reason)
+        if failed:
+            self.status, self.message, self.fields = failed
+        elif reason.startswith(self._INVALID):
+            self.message = reason[len(self._INVALID):]
 
     @classmethod
     def refused(cls, reason):
         """Return the CallError of a ~/plan answer with ``successful`` false."""
-        if reason.startswith('invalid request'):
+        if reason.startswith(cls._INVALID):
             return cls(reason, 'invalid')
-        return cls(reason, 'failed' if cls._FAILED.match(reason) else 'unavailable')
+        return cls(reason, 'failed' if messages.parse_failure(reason) else 'unavailable')
 
 
 def plan_request(inputs):

@@ -7,84 +7,103 @@ by a non-interactive shell, which starts it with SIGINT ignored. The process's
 malloc settings come next, before any import starts a thread (``memory``).
 """
 
-import contextlib
 import os
 import signal
 import sys
+import threading
 
 from .memory import keep_freed_memory
 
 
+def _ignore(number, frame):
+    """Python-level handler that does nothing: the signal's work is done by ``StopSignals``."""
+
+
+def exit_now():
+    """End the process at once with status 0 (a start with nothing to clean up yet)."""
+    sys.stderr.flush()
+    os._exit(0)
+
+
 class StopSignals:
-    """SIGINT and SIGTERM handling: the first one stops the node; later ones change nothing.
+    """SIGINT and SIGTERM: the first one stops the node; later ones change nothing.
 
     rclpy's own handlers are not used (``SignalHandlerOptions.NO``): they only
     wake its executors and leave the stopping to Python's KeyboardInterrupt,
-    which never comes when SIGINT was ignored at exec (the node then hung in
-    rcl_wait), and they shut the context down from another thread while
-    executor threads still use it.
+    which never comes when SIGINT was ignored at exec, and they shut the
+    context down from another thread while executor threads still use it.
 
-    Here a signal writes a byte to a pipe, on which ``wait`` blocks the main
-    thread; ``serve`` then stops the node in order. The byte is written by
-    Python's C-level handler itself (``signal.set_wakeup_fd``): the kernel may
-    deliver the signal to any thread (DDS has many), and then the main thread,
-    blocked in ``read``, is never interrupted to run a Python handler (that hung
-    a node in a volley of signals). The Python handler takes no lock: Python
-    runs it between any two bytecodes of the main thread, possibly inside
-    ``threading`` code holding the very lock it would take (a second SIGINT
-    inside the first one's ``Event.set`` deadlocked that way). While
-    ``starting`` is True (imports, kernel compilation: before rclpy is
-    initialised, so nothing needs cleaning up) the first signal also raises
-    KeyboardInterrupt, to abandon the start at once.
+    Each signal makes Python's C-level handler write a byte to a pipe
+    (``signal.set_wakeup_fd``), whichever thread the kernel delivers it to
+    (DDS has many); a thread of its own (``watch``) reads the pipe and acts.
+    Nothing is raised in the main thread: an exception raised at an arbitrary
+    bytecode (KeyboardInterrupt) can land inside the compiler, in a finaliser
+    or in ``threading`` code holding a lock, and be swallowed or leave a
+    half-built state behind.
+
+    What a stop does depends on where the start is (``phase``): before anything
+    needs cleaning up, and while the kernels compile, ``abandon`` ends the
+    process at once from the watching thread; otherwise the stop is only
+    recorded and ``wait`` returns, for the main thread to stop in order.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self):
-        self.starting = True
-        self.signalled = False
         self.requested = False
+        self._lock = threading.Lock()
+        self._stopped = threading.Event()
+        self._abandon = exit_now
         self._read, self._write = os.pipe()
         os.set_blocking(self._write, False)
         for number in self.SIGNALS:
-            signal.signal(number, self._handle)
+            signal.signal(number, _ignore)
         signal.set_wakeup_fd(self._write, warn_on_full_buffer=False)
+        self._watcher = None
 
-    def _handle(self, number, frame):
-        first = not self.signalled
-        self.signalled = True
-        self.set()
-        if first and self.starting:
-            raise KeyboardInterrupt
+    def watch(self):
+        """Start acting on signals (a thread: start it after the malloc settings)."""
+        if self._watcher is None:
+            self._watcher = threading.Thread(target=self._watch, name='stop signals',
+                                             daemon=True)
+            self._watcher.start()
+
+    def _watch(self):
+        while True:
+            os.read(self._read, 1)      # a signal arrived (also one that came before this ran)
+            self.set()
+
+    def phase(self, abandon):
+        """Make ``abandon`` (a callable that ends the process, or None) what a stop does now.
+
+        Returns False, and changes nothing, when a stop was requested already.
+        While a stop's ``abandon`` runs, this blocks (until the process ends).
+        """
+        with self._lock:
+            if self.requested:
+                return False
+            self._abandon = abandon
+            return True
 
     def set(self):  # noqa: A003 (the name threading.Event has: serve takes either)
-        """Ask the node to stop (from the handler, or from any thread)."""
-        self.requested = True
-        with contextlib.suppress(BlockingIOError):     # the pipe is full: a stop is pending
-            os.write(self._write, b'\0')
+        """Ask the node to stop (from the watching thread, or from any other)."""
+        with self._lock:
+            self.requested = True
+            if self._abandon is not None:
+                self._abandon()         # does not return
+        self._stopped.set()
 
     def wait(self):
-        """Block until ``set`` was called (by a signal's handler, or by the executor thread).
-
-        A wake-up byte of a signal whose Python handler has not run yet is
-        followed by the handler's own byte, so the loop never blocks for good.
-        """
-        while not self.requested:
-            os.read(self._read, 1)
+        """Block until ``set`` was called."""
+        self._stopped.wait()
 
 
 def node():
     """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
     signals = StopSignals()
     keep_freed_memory()             # before any thread exists (``memory``)
-    try:
-        # The kernels first, before rclpy is even imported: with the ROS libraries
-        # loaded, numba compiles ~20% slower (measured: 4.6 s against 3.8 s).
-        from .precompile import precompile
-        precompile()
-        from .node import main
-    except KeyboardInterrupt:       # stopped while starting
-        return 0
+    signals.watch()
+    from .node import main          # rclpy, numpy, numba: a stop now ends the process at once
     return main(signals=signals)
 
 

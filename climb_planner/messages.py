@@ -17,11 +17,17 @@ orientation the pitch gamma (a rotation of -gamma about +y, so a climb points
 the x axis up), stamp = plan stamp + t.
 """
 
+import array
 import re
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import ParameterType
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import cdr, poses
 from .inputs import check_input, REQUIRED_INPUTS
@@ -158,12 +164,26 @@ def parse_plan_request(parameters):
     return inputs
 
 
+def _trajectory_layout(solution):
+    """Return the ~/trajectory dims (label, size, stride) and rows of a ClimbSolution."""
+    samples = len(solution.t)
+    return (((TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples)),
+            [solution.t] + [getattr(solution, name) for name in STATE_NAMES])
+
+
 def trajectory_bytes(solution):
     """Return t, h, gamma, V, x of a ClimbSolution as a CDR Float64MultiArray (module doc)."""
-    samples = len(solution.t)
-    return cdr.float64_multi_array(
-        ((TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples)),
-        [solution.t] + [getattr(solution, name) for name in STATE_NAMES])
+    return cdr.float64_multi_array(*_trajectory_layout(solution))
+
+
+def trajectory_message(solution):
+    """Return what ``trajectory_bytes`` writes as a Float64MultiArray object."""
+    dims, rows = _trajectory_layout(solution)
+    message = Float64MultiArray()
+    message.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                          for label, size, stride in dims]
+    message.data = array.array('d', np.concatenate(rows).tobytes())
+    return message
 
 
 def trajectory_arrays(message):
@@ -185,11 +205,30 @@ def trajectory_arrays(message):
     return dict(zip(('t',) + STATE_NAMES, data.reshape(5, dims[1][1])))
 
 
+def _path_poses(solution, stamp, max_poses):
+    return poses.path_poses(solution.t, solution.h, solution.gamma, solution.x,
+                            (stamp.sec, stamp.nanosec), max_poses)
+
+
 def path_bytes(solution, stamp, frame_id, max_poses):
     """Return the climb as a CDR nav_msgs/Path (the mapping: module doc, ``poses``)."""
-    sec_nanosec = (stamp.sec, stamp.nanosec)
-    return cdr.path(sec_nanosec, frame_id, *poses.path_poses(
-        solution.t, solution.h, solution.gamma, solution.x, sec_nanosec, max_poses))
+    return cdr.path((stamp.sec, stamp.nanosec), frame_id,
+                    *_path_poses(solution, stamp, max_poses))
+
+
+def path_message(solution, stamp, frame_id, max_poses):
+    """Return what ``path_bytes`` writes as a nav_msgs/Path object."""
+    stamps, rows = _path_poses(solution, stamp, max_poses)
+    message = Path()
+    message.header.stamp, message.header.frame_id = stamp, frame_id
+    for (sec, nanosec), (px, py, pz, qx, qy, qz, qw) in zip(stamps.tolist(), rows.tolist()):
+        pose = PoseStamped()
+        pose.header.stamp, pose.header.frame_id = Time(sec=sec, nanosec=nanosec), frame_id
+        position, orientation = pose.pose.position, pose.pose.orientation
+        position.x, position.y, position.z = px, py, pz
+        orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
+        message.poses.append(pose)
+    return message
 
 
 def stamp_text(stamp):
@@ -198,12 +237,15 @@ def stamp_text(stamp):
 
 
 def plan_reason(plan_number, stamp, solution):
-    """Return the one-line ``result.reason`` of a successful plan (see ``parse_reason``)."""
+    """Return the one-line ``result.reason`` of a successful plan (see ``parse_reason``).
+
+    Numbers are written as ``repr`` writes them: read back, they are the plan's own.
+    """
     final = solution.state(-1)
     return (f'converged plan={plan_number} stamp={stamp_text(stamp)} '
-            f'iterations={solution.iterations} residual={solution.residual:.3e} '
-            f'update={solution.update:.3e} error_estimate={solution.error_estimate:.3e} '
-            f'solve_time_s={solution.solve_time_s:.6f} '
+            f'iterations={solution.iterations} residual={solution.residual!r} '
+            f'update={solution.update!r} error_estimate={solution.error_estimate!r} '
+            f'solve_time_s={solution.solve_time_s!r} '
             f'nodes={solution.nodes} scheme={solution.scheme} '
             f'warm_start={"yes" if solution.warm_start else "no"} '
             f'coarse_iterations={solution.coarse_iterations}; '
@@ -211,12 +253,56 @@ def plan_reason(plan_number, stamp, solution):
             f"gamma={final['gamma']!r} rad, V={final['V']!r} ft/s, x={final['x']!r} ft")
 
 
-def failure_reason(solution):
-    """Return the one-line ``result.reason`` of a solve that did not converge."""
-    return f'plan failed ({solution.status.value}): {solution.message}'
-
-
 _FIELD = re.compile(r'(\w+)=([^\s,;]+)')
+
+#: The fields a failed plan's reason carries after its message (``failure_reason``).
+FAILURE_FIELDS = ('iterations', 'nodes', 'scheme', 'horizon', 'residual', 'update',
+                  'error_estimate', 'solve_time_s', 'highest_reachable')
+
+
+def failure_reason(solution):
+    """Return the one-line ``result.reason`` of a solve that did not converge.
+
+    ``plan failed (<status>): <message> [iterations=... highest_reachable=...]``:
+    the solver's status and message, then ``FAILURE_FIELDS`` (numbers as ``repr``
+    writes them, ``None`` for a highest reachable altitude that was not sought).
+    """
+    values = {'iterations': solution.iterations, 'nodes': solution.nodes,
+              'scheme': solution.scheme, 'horizon': float(solution.t[-1]),
+              'residual': solution.residual, 'update': solution.update,
+              'error_estimate': solution.error_estimate,
+              'solve_time_s': solution.solve_time_s,
+              'highest_reachable': (None if solution.highest_reachable is None
+                                    else float(solution.highest_reachable))}
+    fields = ' '.join(f'{name}={values[name]!r}' if name != 'scheme' else
+                      f'{name}={values[name]}' for name in FAILURE_FIELDS)
+    return f'plan failed ({solution.status.value}): {solution.message} [{fields}]'
+
+
+_FAILED = re.compile(r'^plan failed \((\w+)\): (.*) \[([^\[\]]*)\]$')
+
+
+def parse_failure(reason):
+    """Return (status, message, fields) of a ``failure_reason`` line, or None.
+
+    ``fields`` maps each of ``FAILURE_FIELDS`` to its value: int, float, str or None.
+    """
+    failed = _FAILED.match(reason)
+    if failed is None:
+        return None
+    status, message, text = failed.groups()
+    fields = dict(_FIELD.findall(text))
+    if set(fields) != set(FAILURE_FIELDS):
+        return None
+    values = {}
+    for name, value in fields.items():
+        if name == 'scheme':
+            values[name] = value
+        elif value == 'None':
+            values[name] = None
+        else:
+            values[name] = int(value) if name in ('iterations', 'nodes') else float(value)
+    return status, message, values
 
 
 def parse_reason(reason):
@@ -266,6 +352,7 @@ class PlannerHealth:
         self.message = 'no plan yet'
         self.last = {}          # key -> text, of the last request that reached the solver
         self.plan = {}          # plan number and stamp of the last published plan
+        self.notes = {}         # key -> text: how the node runs (e.g. its kernels)
 
     def record(self, settings, solution, plan, error=None):
         """Note one answered request.
@@ -297,8 +384,8 @@ class PlannerHealth:
             self.last.update({'status': solution.status.value,
                               'iterations': str(solution.iterations),
                               'steps used': str(solution.nodes),
-                              'error_estimate': f'{solution.error_estimate:.3e}',
-                              'solve_time [s]': f'{solution.solve_time_s:.6f}',
+                              'error_estimate': repr(float(solution.error_estimate)),
+                              'solve_time [s]': repr(float(solution.solve_time_s)),
                               'gamma(0) [rad]': repr(float(solution.gamma[0]))})
 
     def fields(self, name, hardware_id):
@@ -308,20 +395,60 @@ class PlannerHealth:
         ``diagnostics_bytes`` writes and ``status`` builds.
         """
         values = {'plans served': str(self.served), 'plans refused': str(self.refused),
-                  **self.plan, **self.last}
+                  **self.notes, **self.plan, **self.last}
         return self.level[0], name, self.message, hardware_id, list(values.items())
 
     def status(self, name, hardware_id):
-        """Return the DiagnosticStatus ``name`` (e.g. '<node name>: planner') as a message."""
-        level, name, message, hardware_id, values = self.fields(name, hardware_id)
-        return DiagnosticStatus(level=bytes((level,)), name=name, message=message,
-                                hardware_id=hardware_id,
-                                values=[KeyValue(key=k, value=v) for k, v in values])
+        """Return the DiagnosticStatus ``name`` (e.g. '/<node>: planner') as a message."""
+        return diagnostics_message(Time(), [self.fields(name, hardware_id)]).status[0]
 
 
 def diagnostics_bytes(stamp, statuses):
     """Return a CDR diagnostic_msgs/DiagnosticArray of ``PlannerHealth.fields`` tuples."""
     return cdr.diagnostic_array((stamp.sec, stamp.nanosec), statuses)
+
+
+def diagnostics_message(stamp, statuses):
+    """Return what ``diagnostics_bytes`` writes as a DiagnosticArray object."""
+    message = DiagnosticArray(status=[
+        DiagnosticStatus(level=bytes((level,)), name=name, message=text,
+                         hardware_id=hardware_id,
+                         values=[KeyValue(key=key, value=value) for key, value in values])
+        for level, name, text, hardware_id, values in statuses])
+    message.header.stamp = stamp
+    return message
+
+
+def cdr_mismatches():
+    """Return the topics whose ``*_bytes`` the active RMW does not read as their objects.
+
+    Each topic's writer is checked on a small message (odd lengths, a non-ASCII
+    frame id and diagnostic text): its bytes must be as long as the RMW's own
+    serialisation of the message object and deserialise to that object. An
+    empty list: the bytes are what this RMW sends.
+    """
+    t = np.array([0.0, 0.25, 1.0])
+    sample = ClimbSolution(t=t, h=1000.0 * t + 1.5, gamma=0.3 - t, V=900.0 + t, x=2.0 * t,
+                           converged=True, status=ClimbStatus.CONVERGED, message='',
+                           iterations=1, residual=0.0, update=0.0)
+    stamp = Time(sec=1_700_000_001, nanosec=999_999_937)
+    statuses = [(1, '/ns/planner: planner', 'hauteur atteinte \u2713', '/ns/planner',
+                 [('\u0394h [ft]', '3.5'), ('k', '')])]
+    pairs = {'~/trajectory': (trajectory_bytes(sample), trajectory_message(sample)),
+             '~/path': (path_bytes(sample, stamp, 'carte_\u00e9', 2),
+                        path_message(sample, stamp, 'carte_\u00e9', 2)),
+             '/diagnostics': (diagnostics_bytes(stamp, statuses),
+                              diagnostics_message(stamp, statuses))}
+    mismatches = []
+    for topic, (data, message) in pairs.items():
+        try:
+            same = (len(data) == len(serialize_message(message))
+                    and deserialize_message(data, type(message)) == message)
+        except Exception:       # bytes the RMW cannot read at all
+            same = False
+        if not same:
+            mismatches.append(topic)
+    return mismatches
 
 
 def _with_unit(name):

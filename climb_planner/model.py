@@ -55,10 +55,14 @@ class AircraftParameters:
 
     def __post_init__(self):
         for field in fields(self):
-            rule = rules.positive if field.name in self.POSITIVE else rules.real
             # Stored as a float whatever real number came (numpy scalars too).
-            object.__setattr__(self, field.name, rule(field.name, getattr(self, field.name)))
+            object.__setattr__(self, field.name, self.check(field.name, getattr(self, field.name)))
         object.__setattr__(self, '_kernel_constants', self._pack())
+
+    @classmethod
+    def check(cls, name, value):
+        """Return ``value`` of constant ``name`` as a float if it obeys its rule; else ValueError."""
+        return (rules.positive if name in cls.POSITIVE else rules.real)(name, value)
 
     @property
     def lift_coefficient(self):

@@ -4,47 +4,56 @@ Plans run one at a time in their own callback group; the parameter services
 (what ``ros2 param`` calls) run in the default group on other executor threads,
 so they answer during a long solve (the solver releases the GIL).
 
+A start has three steps: the node and its parameters (every start-up value
+checked by the rule a runtime change obeys: ``parameters.check``), then the
+kernels (compiled or loaded: no request ever waits for the compiler), then
+``open``: the services, the timer and the ``ready`` line.
+
 The node keeps its last converged plan and, with the ``warm_start`` parameter
-(off by default: since the ladder's guess leaves one Newton iteration it no
-longer saves time), offers it to the solver as a warm start when the scheme and
+(off by default), offers it to the solver as a warm start when the scheme and
 aircraft are unchanged; the solver uses it when it is close enough (a repeated
 request).
 
 A plan publishes ~/trajectory and ~/path, then answers: both are written as
-CDR bytes by numpy (``cdr``), so a subscriber that reacts to the answer finds
-them already latched; /diagnostics too. The parameters are read once after
-each change, not in every plan.
+CDR bytes (``cdr``) when the active RMW reads them as their message objects
+(checked in ``open``), else published as message objects; so a subscriber that
+reacts to the answer finds them already latched; /diagnostics too. The
+parameters are read once after each change, not in every plan.
 """
 
 import contextlib
 import os
 import sys
 import threading
+import time
 import traceback
 from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
-from . import messages
+from . import messages, parameters, precompile
+from ._jit import INTERPRETED_BECAUSE, numba
 from .entry import StopSignals
-from .inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
 from .memory import keep_freed_memory
-from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
-from .precompile import precompile
+from .model import AircraftParameters
+from .parameters import AIRCRAFT_PARAMETERS, AIRCRAFT_PREFIX, DECLARED_PARAMETERS
+from .parameters import DOUBLE_PARAMETERS, SOLVER_PARAMETERS
 from .solver import solve_climb
 
 #: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
@@ -57,59 +66,26 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 REQUESTS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
-#: The solver settings a request may override (``solve_climb`` keywords): what each
-#: is and its range; the defaults are ``solver.DEFAULTS``.
-_SOLVER_SETTINGS = {
-    'nodes': ('time steps N of a plan (the trajectory has N + 1 samples)',
-              {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES, step=1)]}),
-    'accuracy': ('0: plan on nodes steps; otherwise the largest error against the exact climb '
-                 'a plan may have (max-norm relative to 1 + max|state|, as error_estimate): '
-                 'the planner chooses the steps; 0 <= accuracy < 1', {}),
-    'tolerance': ("largest distance of a plan from the discrete problem's solution (the Newton "
-                  'update), in max-norm relative to 1 + max|state|, at which it has converged '
-                  '(together with residual_tolerance); > 0', {}),
-    'residual_tolerance': ('largest discrete residual u(n+1) - Phi(u(n)), in max-norm relative '
-                           'to 1 + max|state|, at which a plan has converged (together with '
-                           'tolerance); > 0', {}),
-    'max_iterations': ("Newton iterations allowed per grid (the plan's and each coarse one)",
-                       {'integer_range': [IntegerRange(from_value=1, to_value=MAX_ITERATIONS_CAP,
-                                                       step=1)]}),
-    'initial_altitude': ('h(0) [ft] when a request does not give it; finite', {}),
-    'initial_x': ('x(0) [ft] when a request does not give it; finite', {}),
-    'scheme': ("time stepping: 'euler' (the paper's, first order), 'rk4' (fourth order; "
-               "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", {}),
-}
-SOLVER_PARAMETERS = {name: (DEFAULTS[name], *rest) for name, rest in _SOLVER_SETTINGS.items()}
-#: The aircraft model's constants, as parameters ``aircraft.<name>`` (paper defaults).
-AIRCRAFT_PREFIX = 'aircraft.'
-AIRCRAFT_PARAMETERS = {AIRCRAFT_PREFIX + name: (float(value), AIRCRAFT_DESCRIPTIONS[name], {})
-                       for name, value in PAPER_AIRCRAFT.as_dict().items()}
-#: Parameters of the node's outputs.
-OUTPUT_PARAMETERS = {
-    'frame_id': ('map', 'header.frame_id of ~/path and its poses (positions in metres); '
-                 'not empty', {}),
-    'path_max_poses': (500, 'most poses in ~/path; more samples are decimated evenly, both '
-                       'ends kept (~/trajectory always has every sample)',
-                       {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES + 1,
-                                                       step=1)]}),
-    'warm_start': (False, 'start Newton from the last plan when it is close (same scheme and '
-                   'aircraft, a nearly repeated request): keeps a repeated plan on its branch; '
-                   'no faster than the default guess', {}),
-}
-
-
-DECLARED_PARAMETERS = {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}
-
 #: Seconds a stopping node lets a plan in flight finish before it leaves anyway.
 STOP_TIMEOUT = 1.5
 #: Seconds between two /diagnostics messages (one more follows every request).
 DIAGNOSTICS_PERIOD = 1.0
+#: Seconds between two refusal warnings; the refusals between them are counted.
+REFUSAL_LOG_PERIOD = 1.0
+#: Exit status of a start refused for a parameter value (as the CLI's invalid input).
+EXIT_INVALID_PARAMETER = 2
+#: What a start-up refusal says of where the value came from.
+_STARTUP_ORIGIN = 'given at start-up (-p, --params-file or launch)'
+
+
+class StartupError(Exception):
+    """A start-up parameter value breaks its rule; the message is the one line to print."""
 
 
 class _Settings(NamedTuple):
     """The node's parameters as a plan uses them."""
 
-    solver: dict                    # solve_climb keywords (SOLVER_PARAMETERS)
+    solver: dict                    # solve_climb keywords (parameters.SOLVER_PARAMETERS)
     aircraft: AircraftParameters
     frame_id: str
     path_max_poses: int
@@ -120,36 +96,115 @@ class _Closing(Exception):
     """The node is stopping: a callback that has not started does nothing."""
 
 
+class _RefusalLog:
+    """Log refusals at WARN at most once every REFUSAL_LOG_PERIOD s, counting those skipped.
+
+    A client that floods the node with bad requests gets one line a second,
+    each saying how many were refused since the last one; the skipped ones
+    are logged at DEBUG.
+    """
+
+    def __init__(self, logger):
+        self._logger = logger
+        self._last = -float('inf')
+        self._skipped = 0
+
+    def __call__(self, reason):
+        now = time.monotonic()
+        if now - self._last < REFUSAL_LOG_PERIOD:
+            self._skipped += 1
+            self._logger.debug(reason)
+            return
+        more = f' ({self._skipped} more refused since the last warning)' if self._skipped else ''
+        self._logger.warning(reason + more)
+        self._last, self._skipped = now, 0
+
+
 class ClimbPlannerNode(Node):
-    """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out."""
+    """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out.
+
+    Made in two steps: the constructor declares the parameters (raising
+    StartupError for a start-up value that breaks its rule); ``open`` makes
+    the kernels ready, then serves.
+    """
 
     def __init__(self, **kwargs):
-        super().__init__('climb_planner', **kwargs)
-        for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
-            self.declare_parameter(name, default,
-                                   ParameterDescriptor(description=description, **ranges))
+        # The parameter services start in ``open``: a `ros2 param` call before then
+        # would wait for a node that is not spinning yet.
+        super().__init__('climb_planner', start_parameter_services=False, **kwargs)
         # qos_overrides.<topic>.publisher.{depth,history,reliability} at start-up.
         overrides = QoSOverridingOptions.with_default_policies()
         self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED,
                                                  qos_overriding_options=overrides)
         self._path = self.create_publisher(Path, '~/path', LATCHED,
                                            qos_overriding_options=overrides)
-        # After every declaration: from here on a name not yet declared is an error.
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.add_pre_set_parameters_callback(self._doubles_from_integers)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._parameters_changed)
         self._changes = 0               # parameter changes so far
         self._settings = None           # (changes, _Settings) as read after that many
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        try:
+            self._declare_parameters()
+        except BaseException:
+            self.destroy_node()
+            raise
         self._health = messages.PlannerHealth()
         self._health_lock = threading.Lock()
+        self._refused = _RefusalLog(self.get_logger())
         self._plans = 0
-        self._last_plan = None         # (solution, aircraft) of the last converged plan
-        self._busy = 0                 # callbacks of this node running now
+        self._last_plan = None          # (solution, aircraft) of the last converged plan
+        self._busy = 0                  # callbacks of this node running now
         self._closing = False
         self._idle = threading.Condition()
-        # Every kernel a request can reach, compiled or loaded now, not in a request.
-        seconds = precompile()
+        self._as_bytes = True           # publish CDR bytes (False: message objects)
+
+    def _declare_parameters(self):
+        """Declare every parameter; refuse a start-up value that breaks its rule (StartupError).
+
+        An integer given for a double parameter (``-p initial_altitude:=1000``)
+        is taken as that double, as a request's fields are. Start-up values for
+        names this node does not have are reported, not refused: one params
+        file often serves many nodes.
+        """
+        given = self._parameter_overrides      # rclpy's start-up values, by name
+        for name in DOUBLE_PARAMETERS & given.keys():
+            given[name] = self._doubles_from_integers([given[name]])[0]
+        for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
+            if name in given:
+                value, expected = given[name], Parameter.Type.from_parameter_value(default)
+                if value.type_ != expected:
+                    raise StartupError(
+                        f'parameter {name} must be of type {expected.name.lower()}, got '
+                        f'{value.value!r} ({value.type_.name.lower()}), {_STARTUP_ORIGIN}')
+                result = self._check_parameters([value])
+                if not result.successful:
+                    raise StartupError(f'parameter {name}: {result.reason}, {_STARTUP_ORIGIN}')
+            self.declare_parameter(name, default,
+                                   ParameterDescriptor(description=description, **ranges))
+        for name in sorted(given.keys() - self._parameters.keys()):
+            self.get_logger().warning(f'start-up parameter {name!r} is not a parameter of '
+                                      'this node: ignored')
+
+    def open(self):
+        """Make every kernel ready, check the bytes, then serve (services, timer): 'ready'."""
+        seconds = precompile.precompile()
         self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
+        mismatches = messages.cdr_mismatches()
+        if mismatches:
+            self._as_bytes = False
+            self.get_logger().warning(
+                f'the bytes written for {", ".join(mismatches)} are not what this RMW reads '
+                'as their messages: publishing message objects instead (slower)')
+        if INTERPRETED_BECAUSE:
+            kernels = f'plain Python ({INTERPRETED_BECAUSE}): plans a few hundred times slower'
+            self.get_logger().warning(f'kernels run as {kernels}; install numba for speed')
+        else:
+            kernels = f'compiled (numba {numba.__version__})'
+        self._health.notes.update({'kernels': kernels, 'messages': (
+            'CDR bytes' if self._as_bytes else 'message objects (' + ', '.join(mismatches)
+            + ': bytes not read by this RMW)')})
+        self._parameter_service = ParameterService(self)
         self.create_service(SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
                             callback_group=MutuallyExclusiveCallbackGroup())
         # A steady clock: diagnostics go on at 1 Hz under use_sim_time with no /clock too.
@@ -158,7 +213,13 @@ class ClimbPlannerNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
 
-    def _parameters_changed(self, parameters):
+    def _doubles_from_integers(self, parameter_list):
+        """Take an integer given for a double parameter as that double (pre-set callback)."""
+        return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                if p.name in DOUBLE_PARAMETERS and p.type_ == Parameter.Type.INTEGER else p
+                for p in parameter_list]
+
+    def _parameters_changed(self, parameter_list):
         """Count a change of parameters: the next plan reads them again."""
         self._changes += 1
 
@@ -172,47 +233,31 @@ class ClimbPlannerNode(Node):
         if self._settings is None or self._settings[0] != changes:
             self._settings = (changes, _Settings(
                 {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS},
-                self._aircraft(), self.get_parameter('frame_id').value,
+                AircraftParameters(**{name[len(AIRCRAFT_PREFIX):]: self.get_parameter(name).value
+                                      for name in AIRCRAFT_PARAMETERS}),
+                self.get_parameter('frame_id').value,
                 self.get_parameter('path_max_poses').value,
                 self.get_parameter('warm_start').value))
         return self._settings[1]
 
-    def _aircraft(self, changes=None):
-        """Return the AircraftParameters of the aircraft.* parameters, with ``changes``."""
-        values = {name[len(AIRCRAFT_PREFIX):]: self.get_parameter(name).value
-                  for name in AIRCRAFT_PARAMETERS}
-        values.update(changes or {})
-        return AircraftParameters(**values)
-
-    def _check_parameters(self, parameters):
+    def _check_parameters(self, parameter_list):
         """Refuse a value of this node's own parameters that breaks its rule.
 
         rclpy checks declared types and ranges, refuses undeclared names (all
         but the empty one, which slips through its check: refused here), and
         rules on its own parameters (use_sim_time, qos_overrides.*, ...).
         """
-        aircraft_changes = {}
-        try:
-            for parameter in parameters:
+        for parameter in parameter_list:
+            try:
                 if parameter.name not in DECLARED_PARAMETERS:
                     if not self.has_parameter(parameter.name):
                         raise ValueError(f'undeclared parameter {parameter.name!r}')
-                    continue
-                if parameter.type_ == Parameter.Type.NOT_SET:
+                elif parameter.type_ == Parameter.Type.NOT_SET:
                     raise ValueError(f'{parameter.name} cannot be unset')
-                if parameter.name in SOLVER_PARAMETERS:
-                    check_input(parameter.name, parameter.value)
-                elif parameter.name in AIRCRAFT_PARAMETERS:
-                    aircraft_changes[parameter.name[len(AIRCRAFT_PREFIX):]] = parameter.value
-                elif parameter.name == 'frame_id' and not parameter.value:
-                    raise ValueError('frame_id must not be empty')
-            if aircraft_changes:
-                try:
-                    self._aircraft(aircraft_changes)
-                except ValueError as error:
-                    raise ValueError(AIRCRAFT_PREFIX + str(error)) from None
-        except ValueError as error:
-            return SetParametersResult(successful=False, reason=str(error))
+                else:
+                    parameters.check(parameter.name, parameter.value)
+            except ValueError as error:
+                return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
     @contextlib.contextmanager
@@ -249,7 +294,12 @@ class ClimbPlannerNode(Node):
             return self._answer(response, False, 'node is shutting down')
 
     def _plan_now(self, request, response):
-        """Plan; publish only a converged plan; report the outcome on /diagnostics."""
+        """Plan; publish only a converged plan; report the outcome on /diagnostics.
+
+        An empty request is a client's probe of its response path
+        (``client.wait_until_answering``): refused as any request missing its
+        fields, but neither logged as a warning nor counted as a refusal.
+        """
         settings = solution = None
         try:
             current = self._current_settings()
@@ -268,12 +318,21 @@ class ClimbPlannerNode(Node):
                 self._record(settings, solution, None)
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
-            trajectory = messages.trajectory_bytes(solution)
-            path = messages.path_bytes(solution, stamp, current.frame_id,
-                                       current.path_max_poses)
+            if self._as_bytes:
+                trajectory = messages.trajectory_bytes(solution)
+                path = messages.path_bytes(solution, stamp, current.frame_id,
+                                           current.path_max_poses)
+            else:
+                trajectory = messages.trajectory_message(solution)
+                path = messages.path_message(solution, stamp, current.frame_id,
+                                             current.path_max_poses)
         except messages.RequestError as error:
+            reason = f'invalid request: {error}'
+            if not request.parameters:
+                self.get_logger().debug(f'probe answered: {reason}')
+                return self._answer(response, False, reason, log=False)
             self._record(None, None, None)
-            return self._answer(response, False, f'invalid request: {error}')
+            return self._answer(response, False, reason)
         except Exception as error:  # the node answers, whatever happened
             self.get_logger().error(traceback.format_exc())
             reason = f'internal error: {type(error).__name__}: {error}'
@@ -289,8 +348,8 @@ class ClimbPlannerNode(Node):
     def _record(self, settings, solution, plan, error=None):
         """Note a request's outcome in the health record and publish /diagnostics now.
 
-        (Publishing it from a callback of its own, after the answer, was measured
-        slower: that callback then competes for the GIL with the next request.)
+        (Publishing it from a callback of its own, after the answer, is slower:
+        that callback then competes for the GIL with the next request.)
         """
         with self._health_lock:
             self._health.record(settings, solution, plan, error)
@@ -304,26 +363,30 @@ class ClimbPlannerNode(Node):
     def _publish_health(self):
         """Publish the planner's DiagnosticStatus (1 Hz timer, and after every request).
 
-        A failure here is logged, never raised: it must not take the planner down.
+        Its name is ``<fully qualified node name>: planner``, unique among
+        planners in namespaces. A failure here is logged, never raised: it must
+        not take the planner down.
         """
         try:
             with self._health_lock:
-                self._diagnostics.publish(messages.diagnostics_bytes(
-                    self.get_clock().now().to_msg(),
-                    [self._health.fields(f'{self.get_name()}: planner',
-                                         self.get_fully_qualified_name())]))
+                name = self.get_fully_qualified_name()
+                statuses = [self._health.fields(f'{name}: planner', name)]
+                stamp = self.get_clock().now().to_msg()
+                self._diagnostics.publish(
+                    messages.diagnostics_bytes(stamp, statuses) if self._as_bytes
+                    else messages.diagnostics_message(stamp, statuses))
         except Exception:
             self.get_logger().error(traceback.format_exc())
 
-    def _answer(self, response, successful, reason):
-        """Fill in the response; log a refusal as a warning, a plan at debug level.
+    def _answer(self, response, successful, reason, log=True):
+        """Fill in the response; log a refusal as a (throttled) warning, a plan at debug level.
 
         (rclpy's logging costs ~0.1 ms a line, as much as the rest of a plan's overhead.)
         """
-        if successful:
+        if successful or not log:
             self.get_logger().debug(reason)
         else:
-            self.get_logger().warning(reason)
+            self._refused(reason)
         response.result = SetParametersResult(successful=successful, reason=reason)
         return response
 
@@ -334,12 +397,15 @@ def serve(node, stop):
     ``stop`` has ``wait()`` and ``set()``: an ``entry.StopSignals`` or a
     ``threading.Event``.
 
-    The executor spins in a thread of its own; the calling thread only waits on
-    ``stop``, so a signal handler (which runs in the main thread) is never held
-    up by rcl_wait. Stopping: no new callbacks are dispatched, the callbacks of
-    the node still running (a plan) get up to STOP_TIMEOUT s to finish, then
-    the executor is shut down. The caller destroys the node afterwards: never
-    while an executor thread may still use it.
+    The executor spins in a thread of its own, one ``spin_once`` at a time
+    until told to stop: a guard condition of the node wakes it for that. (No
+    ``spin_until_future_complete``: in rclpy 7.1 it adds a done-callback to its
+    future at every wake, and a node spinning for months would grow without
+    bound.) The calling thread only waits on ``stop``. Stopping: no new
+    callbacks are dispatched, the callbacks of the node still running (a plan)
+    get up to STOP_TIMEOUT s to finish, then the executor is shut down. The
+    caller destroys the node afterwards: never while an executor thread may
+    still use it.
 
     Returns
     -------
@@ -347,14 +413,16 @@ def serve(node, stop):
         Exit status (1 when the executor failed) and whether the node was idle
         when it stopped.
     """
-    executor = MultiThreadedExecutor(num_threads=4)   # plan, path, parameters, spare
+    executor = MultiThreadedExecutor(num_threads=4)
     executor.add_node(node)
-    stopped = Future()
+    spinning = True
+    wake = node.create_guard_condition(lambda: None, MutuallyExclusiveCallbackGroup())
     failed = []
 
     def spin():
         try:
-            executor.spin_until_future_complete(stopped)
+            while spinning and executor.context.ok():
+                executor.spin_once()
         except BaseException:       # a broken executor must stop the process, not hang it
             node.get_logger().fatal(traceback.format_exc())
             failed.append(True)
@@ -365,35 +433,58 @@ def serve(node, stop):
     try:
         stop.wait()
     finally:
-        stopped.set_result(None)
+        spinning = False
+        wake.trigger()
         spinner.join()
         idle = node.close(STOP_TIMEOUT)
         executor.shutdown()
+        node.destroy_guard_condition(wake)
     return (1 if failed else 0), idle
+
+
+def _abandon_start(node):
+    """Return what a stop during compilation does: end the helper, the node, then the process."""
+    def abandon():
+        precompile.stop_helper()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        sys.stderr.flush()
+        os._exit(0)
+    return abandon
 
 
 def main(args=None, signals=None):
     """Run the node until SIGINT or SIGTERM; return the exit status (0 after a signal).
 
     ``signals`` is the ``entry.StopSignals`` the console script installed first
-    thing (one is installed here otherwise). The long part of a start, loading
-    or compiling the kernels, comes first, before rclpy and the node exist: a
-    signal then abandons it at once and leaves nothing to clean up. From then
-    on a signal only wakes ``serve``, which stops the node in order.
+    thing (one is installed here otherwise). The start: rclpy and the node with
+    its parameters (a start-up value that breaks its rule ends it here with
+    exit status 2, before any compiling); then the kernels, during which a
+    stop ends the process at once (``_abandon_start``); then ``open``. A stop
+    during the other steps is acted on when the step ends.
     """
-    signals = signals or StopSignals()
-    keep_freed_memory()     # made already by the console script, before any thread existed
-    try:
-        precompile()
-    except KeyboardInterrupt:       # a signal during start-up
+    if signals is None:
+        signals = StopSignals()
+        keep_freed_memory()
+        signals.watch()
+    if not signals.phase(None):
         return 0
-    finally:
-        signals.starting = False
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     status, idle = 0, True
     try:
-        node = ClimbPlannerNode()
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            node = ClimbPlannerNode()
+        except (StartupError, ParameterException, InvalidQosOverridesError,
+                _rclpy.RCLError) as error:
+            rclpy.logging.get_logger('climb_planner').fatal(
+                'start refused: ' + ' '.join(str(error).split()))
+            return EXIT_INVALID_PARAMETER
+        if signals.phase(_abandon_start(node)):
+            precompile.precompile()
+        if not signals.phase(None):
+            return 0
+        node.open()
         status, idle = serve(node, signals)
     finally:
         if node is not None:

@@ -85,15 +85,55 @@ def _helper():
     _build_path()
 
 
+#: The helper process while one runs (``stop_helper`` ends it).
+_running_helper = None
+
+#: The helper's code: it ends when this process does (its stdin, a pipe from
+#: this process, then reads end-of-file), however this one ends.
+_HELPER_CODE = """
+import os, signal, sys, threading
+signal.signal(signal.SIGINT, signal.SIG_DFL)
+def orphaned():
+    while os.read(0, 512):
+        pass
+    os._exit(0)
+threading.Thread(target=orphaned, daemon=True).start()
+sys.path.insert(0, {path!r})
+from climb_planner.precompile import _helper
+_helper()
+"""
+
+
 def _start_helper():
-    """Start the helper process (this very package, whatever the working directory)."""
-    code = (f'import sys; sys.path.insert(0, {str(PACKAGE_DIRECTORY.parent)!r}); '
-            'from climb_planner.precompile import _helper; _helper()')
+    """Start the helper process (this very package, whatever the working directory).
+
+    In a session of its own: a terminal's Ctrl-C or a signal to this node's
+    process group reaches this process only, which then ends the helper.
+    """
+    global _running_helper
     try:
-        return subprocess.Popen([sys.executable, '-c', code], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.PIPE, text=True)
+        _running_helper = subprocess.Popen(
+            [sys.executable, '-c', _HELPER_CODE.format(path=str(PACKAGE_DIRECTORY.parent))],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, start_new_session=True)
     except OSError:
-        return None
+        _running_helper = None
+    return _running_helper
+
+
+def stop_helper():
+    """End the helper process, if one runs (safe from any thread, at any moment)."""
+    helper = _running_helper
+    if helper is not None and helper.poll() is None:
+        helper.kill()
+        helper.wait()
+
+
+def _write_marker(marker):
+    """Write the cache-complete marker in one step: a stop mid-write leaves none at all."""
+    partial = f'{marker}.{os.getpid()}.tmp'
+    with open(partial, 'w') as stream:
+        stream.write('every kernel of this key is cached\n')
+    os.replace(partial, marker)
 
 
 def precompile():
@@ -125,12 +165,9 @@ def precompile():
         _solve_unreachable()
         _build_path()                   # loaded: the helper wrote it
     finally:
-        if helper is not None and helper.poll() is None:
-            helper.kill()
-            helper.wait()
+        stop_helper()
     if marker is not None:
-        with open(marker, 'w') as stream:
-            stream.write('every kernel of this key is cached\n')
+        _write_marker(marker)
     _done = True
     return time.perf_counter() - started
 

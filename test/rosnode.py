@@ -151,7 +151,7 @@ class PlannerClient:
 
     def health(self, predicate=lambda values: True, timeout=20.0):
         """Wait for this planner's DiagnosticStatus whose key/values satisfy ``predicate``."""
-        name = f'{self.planner.rsplit("/", 1)[-1]}: planner'
+        name = f'{self.planner}: planner'
 
         def found():
             for array in reversed(self.diagnostics):

@@ -33,6 +33,7 @@ def held_planner(ros, monkeypatch):
 
     monkeypatch.setattr(node_module, 'solve_climb', held_solve)
     planner = node_module.ClimbPlannerNode(namespace=NAMESPACE)
+    planner.open()
     stop = threading.Event()
     outcome = []
     server = threading.Thread(target=lambda: outcome.append(node_module.serve(planner, stop)))

@@ -75,4 +75,4 @@ def test_the_refusals_shown_are_the_refusals_given(parameters):
 
 def test_the_failed_plan_shown_is_the_one_given():
     failed = solve_climb(40000.0, 960.0, 40.0)
-    assert messages.failure_reason(failed) + '\n' in block_after('On failure it says')
+    assert mask(messages.failure_reason(failed) + '\n') in mask(block_after('On failure it says'))
