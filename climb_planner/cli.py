@@ -272,6 +272,8 @@ def report(summary_, solution, args):
         if path:
             try:
                 write(solution, path)
+            except BrokenPipeError:         # a pipe's reader went away: as for stdout (main)
+                raise
             except OSError as error:
                 raise EnvironmentProblem(f'--{flag} {path}: {error.strerror or error}') from None
     return EXIT_CONVERGED

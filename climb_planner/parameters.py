@@ -8,6 +8,7 @@ No rclpy here but its message types.
 
 from rcl_interfaces.msg import IntegerRange
 
+from . import rules
 from .inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 
@@ -72,6 +73,8 @@ def check(name, value):
             return AircraftParameters.check(constant, value)
         except ValueError as error:
             raise ValueError(AIRCRAFT_PREFIX + str(error)) from None
+    if name == 'path_max_poses':
+        return rules.integer(name, value, 2, MAX_NODES + 1)
     if name == 'frame_id' and not value:
         raise ValueError('frame_id must not be empty')
     return value

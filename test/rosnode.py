@@ -47,11 +47,12 @@ class PlannerProcess:
     pipe nobody reads fills up and blocks it.
     """
 
-    def __init__(self, *ros_args, program=None):
+    def __init__(self, *ros_args, program=None, env=None):
         self.out = tempfile.TemporaryFile('w+')
         self.err = tempfile.TemporaryFile('w+')
         self.process = subprocess.Popen(node_command(*ros_args, program=program), stdout=self.out,
-                                        stderr=self.err, text=True, env=dict(os.environ))
+                                        stderr=self.err, text=True,
+                                        env={**os.environ, **(env or {})})
 
     def output(self):
         """Return (stdout, stderr) so far."""
@@ -211,9 +212,10 @@ class PlannerClient:
 
 
 @contextlib.contextmanager
-def running_planner(*ros_args, planner='/climb_planner', program=None, **client_options):
+def running_planner(*ros_args, planner='/climb_planner', program=None, env=None,
+                    **client_options):
     """Start a planner process (``node_command``) and a client for it; yield both, stop both."""
-    process = PlannerProcess(*ros_args, program=program)
+    process = PlannerProcess(*ros_args, program=program, env=env)
     client = PlannerClient(planner=planner, **client_options)
     try:
         client.wait_for_planner()

@@ -4,6 +4,8 @@ import csv
 import dataclasses
 import json
 import os
+import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -11,7 +13,8 @@ import sys
 from climb_planner import PAPER_AIRCRAFT, solve_climb
 import numpy as np
 import pytest
-from rosnode import PlannerProcess
+from climb_planner.cli import EXIT_INVALID
+from rosnode import PlannerProcess, tool_command
 
 PAPER_ARGS = ['--target-altitude', '35000', '--initial-speed', '960', '--horizon', '40']
 
@@ -237,3 +240,51 @@ def test_version_usage_and_help_tell_the_truth():
 def test_one_iteration_is_singular():
     done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '1')
     assert done.returncode == 1 and 'after 1 Newton iteration (' in done.stdout
+
+
+@pytest.mark.parametrize('args', [
+    [*PAPER_ARGS, '--nodes', '2000'],
+    ['--target-altitude', '40000', '--initial-speed', '960', '--horizon', '40', '--nodes', '2000'],
+    [*PAPER_ARGS, '--nodes', '500', '--max-iterations', '1'],
+    [*PAPER_ARGS, '--horizon', '-3'],
+], ids=['converged', 'unreachable', 'max_iterations', 'invalid'])
+def test_call_and_solve_tell_the_same_truth(args, shared_node):
+    """The same exit status, text, errors and JSON (every number to the last digit)."""
+    def masked(text):
+        return re.sub(r'solve [0-9.]+ ms', 'solve * ms', text)
+    for json_flag in ([], ['--json']):
+        solved = run('solve', *args, *json_flag)
+        called = run('call', *args, *json_flag, '--timeout', '60')
+        assert (called.returncode, called.stderr) == (solved.returncode, solved.stderr)
+        if json_flag and solved.returncode != EXIT_INVALID:
+            ours, theirs = strict_json(solved.stdout), strict_json(called.stdout)
+            assert isinstance(theirs.pop('solve_time_s'), float)
+            ours.pop('solve_time_s')
+            assert theirs == ours
+        else:
+            assert masked(called.stdout) == masked(solved.stdout)
+
+
+@pytest.fixture(scope='module')
+def shared_node():
+    process = PlannerProcess()
+    try:
+        yield process
+    finally:
+        process.stop()
+
+
+@pytest.mark.parametrize('unbuffered', [False, True])
+@pytest.mark.parametrize('reader', ['head -1', 'true'])
+def test_a_closed_output_ends_quietly(tmp_path, reader, unbuffered):
+    """As a Unix tool: nothing on stderr, status 0 (all written in time) or 141 (SIGPIPE's)."""
+    tool = shlex.join(tool_command())
+    env = dict(os.environ)
+    env.pop('PYTHONUNBUFFERED', None)
+    if unbuffered:
+        env['PYTHONUNBUFFERED'] = '1'
+    done = subprocess.run(['bash', '-c', f'{tool} solve {shlex.join(PAPER_ARGS)} --csv /dev/stdout '
+                           f'--nodes 100000 2> err.txt | {reader} > /dev/null; '
+                           'echo "status=${PIPESTATUS[0]}"; cat err.txt'],
+                          capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
+    assert done.stdout in ('status=0\n', 'status=141\n'), done

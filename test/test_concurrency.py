@@ -7,11 +7,15 @@ structure alone, not by how fast this machine solves: no timing in here.
 """
 
 import threading
+import tracemalloc
 
 from climb_planner import messages, node as node_module
 from climb_planner.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
 import pytest
+from rclpy.clock import Clock, ClockType
+import references
 from rosnode import PAPER, PlannerClient
 
 NAMESPACE = '/held'
@@ -112,3 +116,96 @@ def test_an_internal_error_is_answered_reported_and_survived(held_planner, monke
     assert status.level == DiagnosticStatus.ERROR and status.message == result.reason
     assert client.plan({**PAPER, 'nodes': 500}).successful
     assert client.health(lambda v: v['plans served'] == '1')[0].level == DiagnosticStatus.OK
+
+
+def test_the_executor_keeps_nothing_per_wake(ros):
+    """Thousands of executor wakes (a 1 kHz timer) leave no memory behind in rclpy.
+
+    ``spin_until_future_complete`` on a future that stays pending (rclpy 7.1)
+    adds a done-callback to it at every wake: ~140 bytes a wake, for a node's
+    whole life. Measured with tracemalloc over what rclpy's own files allocate.
+    """
+    planner = node_module.ClimbPlannerNode(namespace='/wakes')
+    planner.open()
+    wakes, milestones = [0], {500: threading.Event(), 3500: threading.Event()}
+
+    def tick():
+        wakes[0] += 1
+        if wakes[0] in milestones:
+            milestones[wakes[0]].set()
+
+    planner.create_timer(0.001, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    stop = threading.Event()
+    tracemalloc.start()
+    server = threading.Thread(target=node_module.serve, args=(planner, stop))
+    server.start()
+    try:
+        assert milestones[500].wait(120)
+        before = tracemalloc.take_snapshot()
+        assert milestones[3500].wait(120)
+        after = tracemalloc.take_snapshot()
+    finally:
+        stop.set()
+        server.join()
+        tracemalloc.stop()
+        planner.destroy_node()
+    rclpy_files = [tracemalloc.Filter(True, '*/rclpy/*', all_frames=True)]
+    growth = sum(stat.size_diff for stat in after.filter_traces(rclpy_files).compare_to(
+        before.filter_traces(rclpy_files), 'filename'))
+    assert growth < 16 * 1024, f'{growth} bytes kept over 3000 wakes'
+
+
+def test_refusal_warnings_are_throttled_and_count_the_rest(monkeypatch):
+    """At most one WARN a REFUSAL_LOG_PERIOD; the next one says how many came between."""
+    clock = [100.0]
+    monkeypatch.setattr(node_module.time, 'monotonic', lambda: clock[0])
+    lines = []
+
+    class Logger:
+        def warning(self, text):
+            lines.append(('WARN', text))
+
+        def debug(self, text):
+            lines.append(('DEBUG', text))
+    log = node_module._RefusalLog(Logger())
+    for k in range(5):
+        log(f'refused {k}')
+        clock[0] += 0.1
+    clock[0] += node_module.REFUSAL_LOG_PERIOD
+    log('refused 5')
+    assert [line for line in lines if line[0] == 'WARN'] == [
+        ('WARN', 'refused 0'), ('WARN', 'refused 5 (4 more refused since the last warning)')]
+    assert [text for level, text in lines if level == 'DEBUG'] == [
+        f'refused {k}' for k in range(1, 5)]
+
+
+def test_bytes_an_rmw_would_not_read_fall_back_to_message_objects(ros, monkeypatch):
+    """Forced: every topic's bytes 'mismatch'; the node warns and publishes message objects."""
+    monkeypatch.setattr(node_module.messages, 'cdr_mismatches',
+                        lambda: ['~/trajectory', '~/path', '/diagnostics'])
+    planner = node_module.ClimbPlannerNode(namespace='/objects')
+    planner.open()
+    stop = threading.Event()
+    server = threading.Thread(target=node_module.serve, args=(planner, stop))
+    server.start()
+    client = PlannerClient(planner='/objects/climb_planner')
+    try:
+        client.wait_for_planner()
+        result = client.plan({**PAPER, 'nodes': 500})
+        assert result.successful, result.reason
+        assert client.spin_until(lambda: client.trajectories and client.paths)
+        _, values = client.health(lambda v: v.get('nodes') == '500')
+    finally:
+        client.close()
+        stop.set()
+        server.join()
+        planner.destroy_node()
+    local = node_module.solve_climb(**PAPER, nodes=500)
+    arrays = messages.trajectory_arrays(client.trajectories[-1])
+    for name in ('t', 'h', 'gamma', 'V', 'x'):
+        np.testing.assert_array_equal(arrays[name], getattr(local, name))
+    path = client.paths[-1]
+    expected = references.path_message(local.t, local.h, local.gamma, local.x, path.header.stamp,
+                                       'map', 500)
+    assert path == expected
+    assert values['messages'].startswith('message objects (~/trajectory, ~/path, /diagnostics')

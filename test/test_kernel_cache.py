@@ -7,8 +7,12 @@ import shutil
 import stat
 import subprocess
 import sys
+import threading
+import time
 
-from climb_planner import _jit
+from climb_planner import _jit, PAPER_AIRCRAFT
+from climb_planner.schemes import EULER
+import numpy as np
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -78,6 +82,52 @@ def test_every_kernel_releases_the_gil():
                if hasattr(k, 'targetoptions')]
     assert len(kernels) >= 15
     assert all(k.targetoptions.get('nogil') for k in kernels)
+
+
+def _progress_beside(kernel, args):
+    """Count how far another Python thread gets while ``kernel(*args)`` runs in this one."""
+    counts, done = [0], [False]
+
+    def count():
+        while not done[0]:
+            counts[0] += 1
+    thread = threading.Thread(target=count)
+    thread.start()
+    while counts[0] == 0:
+        time.sleep(0)
+    before = counts[0]
+    kernel(*args)
+    progress = counts[0] - before
+    done[0] = True
+    thread.join()
+    return progress
+
+
+@needs_numba
+def test_a_long_kernel_lets_other_python_threads_run():
+    """While a 10^6-step plan's linearising pass runs, another thread keeps counting.
+
+    The control is the same kernel compiled with ``nogil=False``: during it the
+    other thread gets at most the one switch interval before the call.
+    """
+    import numba
+    from climb_planner import newton
+    from climb_planner.guess import straight_line_guess
+    nodes = 1_000_000
+    args = (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes), 40.0 / nodes,
+            PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, np.empty((nodes + 1, 4)),
+            np.empty((nodes + 1, 4)), np.empty(4), np.empty(4))
+    ours = newton.PASS_KERNELS[EULER, True]
+    holding = numba.njit(nogil=False, error_model='numpy')(ours.py_func)
+    holding(*args)                              # compiled before it is timed
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
+    try:
+        released = [_progress_beside(ours, args) for _ in range(3)]
+        held = [_progress_beside(holding, args) for _ in range(3)]
+    finally:
+        sys.setswitchinterval(interval)
+    assert min(released) > 20 * max(held), (released, held)
 
 
 def copy_package(target):

@@ -8,15 +8,19 @@ time: the script blocks on what the node prints and on its exit; the test's
 timeout only turns a hang into a failure.
 """
 
+import contextlib
 import os
 import pathlib
+import random
 import shlex
 import signal
 import subprocess
 import sys
+import time
 
+from climb_planner import messages, solve_climb
 import pytest
-from rosnode import node_command, PlannerProcess, tool_command
+from rosnode import node_command, PAPER, PlannerProcess, running_planner, tool_command
 
 #: Waits for the node's 'ready' line (or its death), as a script would.
 SCRIPT = """
@@ -89,26 +93,108 @@ def test_foreground_node_stops_cleanly(ros, number):
     assert status == 0 and 'Traceback' not in out + err, err
 
 
-def test_stop_during_a_cold_start(tmp_path):
-    """SIGTERM while the kernels compile (empty cache): out at once, helper gone too."""
-    cache = tmp_path / 'cache'
+#: Cold starts stopped at a random moment each, SIGINT and SIGTERM alternating.
+RANDOM_STOPS = 30
+#: What must never be in the output of a node that was stopped.
+FAULTS = ('Traceback', 'Exception ignored', 'Fatal Python error', 'Segmentation', 'core dumped')
+
+
+def handlers_installed(pid):
+    """Tell whether process ``pid`` catches SIGTERM yet (``StopSignals``: its first act).
+
+    Before that the interpreter is still starting (twice: the ROS wheels'
+    ``.pth`` re-executes it), and no program can decide what a signal does.
+    """
+    try:
+        with open(f'/proc/{pid}/status') as status:
+            caught = next(line for line in status if line.startswith('SigCgt:'))
+    except (OSError, StopIteration):
+        return False
+    return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+
+
+def processes_with(text):
+    """Return the pids of processes whose environment contains ``text``."""
+    found = []
+    for entry in pathlib.Path('/proc').iterdir():
+        try:
+            if entry.name.isdigit() and text.encode() in (entry / 'environ').read_bytes():
+                found.append(int(entry.name))
+        except OSError:
+            pass
+    return found
+
+
+def start_cold(cache, log):
+    """Start the node (a process group of its own) with its kernel cache in ``cache``."""
     env = dict(os.environ, XDG_CACHE_HOME=str(cache))
     env.pop('NUMBA_CACHE_DIR', None)
-    # Signal once the first compiled kernel is in the cache: start-up is under way.
-    action = ('until [ -n "$(find {cache} -name \'*.nbi\' 2> /dev/null)" ]; do '
-              'kill -0 $pid 2>/dev/null || break; sleep 0.02; done\nkill -TERM $pid')
-    script = SCRIPT.replace("until grep -q 'ready' \"$log\"", 'until true')
-    log = tmp_path / 'cold.log'
-    done = subprocess.run(['bash', '-c', script.format(
-        log=shlex.quote(str(log)), node=shlex.join(node_command()),
-        action=action.format(cache=shlex.quote(str(cache))))],
-        capture_output=True, text=True, timeout=120, env=env)
-    text = log.read_text()
-    assert done.stdout.strip().endswith('exit=0') and 'Traceback' not in text, (done, text)
-    assert 'ready' not in text                  # it stopped before it was ready
-    helpers = subprocess.run(['pgrep', '-f', 'climb_planner.precompile import _helper'],
-                             capture_output=True, text=True)
-    assert str(cache) not in helpers.stdout
+    with open(log, 'w') as stream:
+        process = subprocess.Popen(node_command(), stdout=stream, stderr=subprocess.STDOUT,
+                                   env=env, start_new_session=True)
+    while not handlers_installed(process.pid):
+        assert process.poll() is None, log.read_text()
+        time.sleep(0.001)
+    return process
+
+
+def test_a_stop_at_any_moment_of_a_cold_start(tmp_path, ros):
+    """SIGINT or SIGTERM at a random moment of a cold start: exit 0 and nothing left behind.
+
+    The moments are drawn over the whole start (imports, rclpy and the
+    parameters, compiling in the node and in its helper, discovery, 'ready')
+    as long as a cold start takes here, from the moment the node's handlers
+    exist. Even runs compile into an empty cache; odd runs share one, left
+    as the stops before left it (interrupted mid-write, maybe): a last start
+    on it must plan the paper case exactly as this process does.
+    """
+    seed = random.SystemRandom().randrange(10 ** 6)
+    rng = random.Random(seed)
+    started = time.monotonic()
+    first = start_cold(tmp_path / 'measure', tmp_path / 'measure.log')
+    while 'ready' not in (tmp_path / 'measure.log').read_text():
+        assert first.poll() is None, (tmp_path / 'measure.log').read_text()
+        time.sleep(0.01)
+    cold = time.monotonic() - started
+    first.send_signal(signal.SIGINT)
+    assert first.wait(60) == 0
+    shared = tmp_path / 'shared'
+    stops = []
+    for k in range(RANDOM_STOPS):
+        cache = shared if k % 2 else tmp_path / f'cache{k}'
+        log = tmp_path / f'run{k}.log'
+        number = (signal.SIGINT, signal.SIGTERM)[k // 2 % 2]
+        moment = rng.uniform(0.0, 1.1 * cold)
+        process = start_cold(cache, log)
+        time.sleep(moment)
+        sent = time.monotonic()
+        if k % 4 < 2:
+            process.send_signal(number)         # as launch, kill or a container stops it
+        else:
+            os.killpg(process.pid, number)      # as a terminal's Ctrl-C: its whole group
+        try:
+            status = process.wait(60)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            pytest.fail(f'run {k} (seed {seed}) hung after {number!r} at {moment:.2f} s: '
+                        + log.read_text())
+        stops.append(time.monotonic() - sent)
+        text = log.read_text()
+        context = f'run {k} (seed {seed}), {number!r} at {moment:.2f} s: {text!r}'
+        assert status == 0 and not any(fault in text for fault in FAULTS), context
+        assert processes_with(str(cache)) == [], context          # the helper too
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, 0)
+            pytest.fail(f'a process is left in the group: {context}')
+    print(f'cold start {cold:.2f} s; {RANDOM_STOPS} stops (seed {seed}): exit after the '
+          f'signal in at most {max(stops):.3f} s, median {sorted(stops)[len(stops) // 2]:.3f} s')
+    with running_planner(env={'XDG_CACHE_HOME': str(shared)}) as (process, client):
+        result = client.plan({**PAPER, 'nodes': 2000, 'scheme': 'rk8'})
+        assert result.successful, result.reason
+        local = solve_climb(**PAPER, nodes=2000, scheme='rk8')
+        final = messages.parse_reason(result.reason)
+        assert [float(final[name]) for name in ('gamma', 'V', 'x')] == [
+            local.state(-1)[name] for name in ('gamma', 'V', 'x')]
 
 
 def test_console_script_is_the_light_entry_point():

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import references
 from rosnode import BOOL, DOUBLE, INTEGER, PAPER, raw_parameter, running_planner, STRING
+from rosnode import tool_command
 
 
 @pytest.fixture(scope='module')
@@ -453,3 +454,48 @@ def test_the_node_process_reuses_the_memory_plans_free():
         pytest.skip('not glibc: mallopt is not there')
     assert paper < 20 and big < 8                   # under one a plan
     assert plan_faults('default')[2] > 8 * 10
+
+
+def test_a_probe_is_not_a_refusal_and_refusals_are_warned(ros):
+    """The empty request clients send to learn their responses arrive: no WARN, not counted."""
+    with running_planner('-r', '__node:=probed', planner='/probed') as (process, tester):
+        # The tester's wait_for_planner probed already.
+        called = subprocess.run(tool_command() + ['call', '--target-altitude', '35000',
+                                                  '--initial-speed', '960', '--horizon', '40',
+                                                  '--nodes', '500', '--node', '/probed',
+                                                  '--timeout', '60'],
+                                capture_output=True, text=True, timeout=120)
+        assert called.returncode == 0, called.stderr
+        tester.subscribe()
+        _, values = tester.health(lambda v: v['plans served'] == '1')
+        assert values['plans refused'] == '0'
+        assert 'WARN' not in ''.join(process.output())
+        assert not tester.plan({**PAPER, 'nodes': 1}).successful
+        _, values = tester.health(lambda v: v['plans refused'] == '1')
+        _, err = process.output()
+        assert err.count('[WARN]') == 1 and 'invalid request: nodes must be in' in err
+
+
+def test_namespaced_planners_report_under_their_own_names(planner):
+    """Two planners at once, /climb_planner and /fleet/climb_planner: two statuses."""
+    _, tester = planner
+    with running_planner('-r', '__ns:=/fleet', planner='/fleet/climb_planner') as (_, fleet):
+        assert fleet.plan({**PAPER, 'nodes': 700}).successful
+        assert tester.plan({**PAPER, 'nodes': 800}).successful
+        ours, _ = fleet.health(lambda v: v.get('nodes') == '700')
+        theirs, _ = tester.health(lambda v: v.get('nodes') == '800')
+    assert (ours.name, ours.hardware_id) == ('/fleet/climb_planner: planner',
+                                             '/fleet/climb_planner')
+    assert (theirs.name, theirs.hardware_id) == ('/climb_planner: planner', '/climb_planner')
+
+
+def test_kernels_that_run_as_plain_python_are_reported(ros):
+    """Without numba (here: NUMBA_DISABLE_JIT) the node warns once and /diagnostics says so."""
+    with running_planner('-r', '__node:=interpreted', planner='/interpreted',
+                         env={'NUMBA_DISABLE_JIT': '1'}) as (process, tester):
+        assert tester.plan({**PAPER, 'nodes': 300}).successful
+        _, values = tester.health(lambda v: 'kernels' in v)
+        _, err = process.output()
+    assert values['kernels'].startswith('plain Python (NUMBA_DISABLE_JIT is set)')
+    assert err.count('kernels run as plain Python (NUMBA_DISABLE_JIT is set)') == 1
+    assert values['messages'] == 'CDR bytes'
