@@ -19,6 +19,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- Compiles the kernels; without it they run as plain Python, a few hundred times slower
+       (the node then warns at start and says so on /diagnostics). -->
+  <exec_depend>python3-numba</exec_depend>
   <!-- launch/climb_planner.launch.py -->
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>

@@ -30,8 +30,7 @@ from climb_planner.memory import keep_freed_memory  # noqa: E402
 
 keep_freed_memory()     # the client's process too, before the imports below start threads
 
-from climb_planner.client import plan_request  # noqa: E402, I100 (after the malloc settings)
-import numpy as np  # noqa: E402
+import numpy as np  # noqa: E402, I100 (after the malloc settings)
 import rclpy  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
@@ -106,8 +105,8 @@ def main():
                 print(f'after {args.warmup} requests of warm-up: {counted[0][2]:.1f} -> '
                       f'{counted[-1][2]:.1f} MiB over {span} requests '
                       f'(growth {growth:+.2f} MiB, {growth * 30000 / span:+.2f} MiB per 30,000)')
-                print(f'slope {slope_per_hour([s[0] for s in counted], [s[2] for s in counted]):+.2f}'
-                      f' MiB/hour at this load')
+                slope = slope_per_hour([s[0] for s in counted], [s[2] for s in counted])
+                print(f'slope {slope:+.2f} MiB/hour at this load')
             else:
                 print('too few samples after the warm-up for a slope')
     finally:

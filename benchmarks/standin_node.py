@@ -25,8 +25,8 @@ SOLVE_TIME = 'solve_time_s=0.0'
 class StandIn(node.ClimbPlannerNode):
     """ClimbPlannerNode whose plans only solve and publish bytes built at start."""
 
-    def open(self):
-        super().open()
+    def make_ready(self):
+        super().make_ready()
         plan = solve_climb(**PAPER)
         stamp = Time(sec=1)
         poses = self.get_parameter('path_max_poses').value

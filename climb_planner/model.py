@@ -61,7 +61,7 @@ class AircraftParameters:
 
     @classmethod
     def check(cls, name, value):
-        """Return ``value`` of constant ``name`` as a float if it obeys its rule; else ValueError."""
+        """Return ``value`` of constant ``name`` as a float if it obeys its rule, else raise."""
         return (rules.positive if name in cls.POSITIVE else rules.real)(name, value)
 
     @property

@@ -7,18 +7,18 @@ so they answer during a long solve (the solver releases the GIL).
 A start has three steps: the node and its parameters (every start-up value
 checked by the rule a runtime change obeys: ``parameters.check``), then the
 kernels (compiled or loaded: no request ever waits for the compiler), then
-``open``: the services, the timer and the ``ready`` line.
+``make_ready``: the services, the timer and the ``ready`` line.
 
 The node keeps its last converged plan and, with the ``warm_start`` parameter
 (off by default), offers it to the solver as a warm start when the scheme and
 aircraft are unchanged; the solver uses it when it is close enough (a repeated
 request).
 
-A plan publishes ~/trajectory and ~/path, then answers: both are written as
-CDR bytes (``cdr``) when the active RMW reads them as their message objects
-(checked in ``open``), else published as message objects; so a subscriber that
-reacts to the answer finds them already latched; /diagnostics too. The
-parameters are read once after each change, not in every plan.
+A plan publishes ~/trajectory and ~/path, then answers, so a subscriber that
+reacts to the answer finds them already latched; /diagnostics too. All three
+are written as CDR bytes (``cdr``) when the active RMW reads those as their
+message objects (checked in ``make_ready``), else published as message
+objects. The parameters are read once after each change, not in every plan.
 """
 
 import contextlib
@@ -124,13 +124,13 @@ class ClimbPlannerNode(Node):
     """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out.
 
     Made in two steps: the constructor declares the parameters (raising
-    StartupError for a start-up value that breaks its rule); ``open`` makes
-    the kernels ready, then serves.
+    StartupError for a start-up value that breaks its rule); ``make_ready``
+    makes the kernels ready, then serves.
     """
 
     def __init__(self, **kwargs):
-        # The parameter services start in ``open``: a `ros2 param` call before then
-        # would wait for a node that is not spinning yet.
+        # The parameter services start in ``make_ready``: a `ros2 param` call before
+        # then would wait for a node that is not spinning yet.
         super().__init__('climb_planner', start_parameter_services=False, **kwargs)
         # qos_overrides.<topic>.publisher.{depth,history,reliability} at start-up.
         overrides = QoSOverridingOptions.with_default_policies()
@@ -186,7 +186,7 @@ class ClimbPlannerNode(Node):
             self.get_logger().warning(f'start-up parameter {name!r} is not a parameter of '
                                       'this node: ignored')
 
-    def open(self):
+    def make_ready(self):
         """Make every kernel ready, check the bytes, then serve (services, timer): 'ready'."""
         seconds = precompile.precompile()
         self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
@@ -460,7 +460,7 @@ def main(args=None, signals=None):
     thing (one is installed here otherwise). The start: rclpy and the node with
     its parameters (a start-up value that breaks its rule ends it here with
     exit status 2, before any compiling); then the kernels, during which a
-    stop ends the process at once (``_abandon_start``); then ``open``. A stop
+    stop ends the process at once (``_abandon_start``); then ``make_ready``. A stop
     during the other steps is acted on when the step ends.
     """
     if signals is None:
@@ -484,7 +484,7 @@ def main(args=None, signals=None):
             precompile.precompile()
         if not signals.phase(None):
             return 0
-        node.open()
+        node.make_ready()
         status, idle = serve(node, signals)
     finally:
         if node is not None:

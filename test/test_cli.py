@@ -11,9 +11,9 @@ import subprocess
 import sys
 
 from climb_planner import PAPER_AIRCRAFT, solve_climb
+from climb_planner.cli import EXIT_INVALID
 import numpy as np
 import pytest
-from climb_planner.cli import EXIT_INVALID
 from rosnode import PlannerProcess, tool_command
 
 PAPER_ARGS = ['--target-altitude', '35000', '--initial-speed', '960', '--horizon', '40']
@@ -283,8 +283,8 @@ def test_a_closed_output_ends_quietly(tmp_path, reader, unbuffered):
     env.pop('PYTHONUNBUFFERED', None)
     if unbuffered:
         env['PYTHONUNBUFFERED'] = '1'
-    done = subprocess.run(['bash', '-c', f'{tool} solve {shlex.join(PAPER_ARGS)} --csv /dev/stdout '
-                           f'--nodes 100000 2> err.txt | {reader} > /dev/null; '
+    done = subprocess.run(['bash', '-c', f'{tool} solve {shlex.join(PAPER_ARGS)} '
+                           f'--csv /dev/stdout --nodes 100000 2> err.txt | {reader} > /dev/null; '
                            'echo "status=${PIPESTATUS[0]}"; cat err.txt'],
                           capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
     assert done.stdout in ('status=0\n', 'status=141\n'), done

@@ -37,7 +37,7 @@ def held_planner(ros, monkeypatch):
 
     monkeypatch.setattr(node_module, 'solve_climb', held_solve)
     planner = node_module.ClimbPlannerNode(namespace=NAMESPACE)
-    planner.open()
+    planner.make_ready()
     stop = threading.Event()
     outcome = []
     server = threading.Thread(target=lambda: outcome.append(node_module.serve(planner, stop)))
@@ -126,7 +126,7 @@ def test_the_executor_keeps_nothing_per_wake(ros):
     whole life. Measured with tracemalloc over what rclpy's own files allocate.
     """
     planner = node_module.ClimbPlannerNode(namespace='/wakes')
-    planner.open()
+    planner.make_ready()
     wakes, milestones = [0], {500: threading.Event(), 3500: threading.Event()}
 
     def tick():
@@ -184,7 +184,7 @@ def test_bytes_an_rmw_would_not_read_fall_back_to_message_objects(ros, monkeypat
     monkeypatch.setattr(node_module.messages, 'cdr_mismatches',
                         lambda: ['~/trajectory', '~/path', '/diagnostics'])
     planner = node_module.ClimbPlannerNode(namespace='/objects')
-    planner.open()
+    planner.make_ready()
     stop = threading.Event()
     server = threading.Thread(target=node_module.serve, args=(planner, stop))
     server.start()

@@ -323,3 +323,53 @@ def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
     reference.header.stamp = stamp
     assert reference.status[0] == health.status('climb_planner: planner', '/climb_planner')
     assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)
+
+
+@pytest.mark.parametrize('frame_id', ['carte_\u00e9', '\u5730\u56f3', 'odom_\U0001f6e9',
+                                      '\u00e9' * 7])
+def test_non_ascii_frame_ids_are_utf8_as_rclpy_writes_them(frame_id):
+    s = synthetic(41, seed=len(frame_id.encode()))
+    stamp = Time(sec=1_797_000_123, nanosec=456)
+    for max_poses in (2, 7, 41):
+        reference = references.path_message(s.t, s.h, s.gamma, s.x, stamp, frame_id, max_poses)
+        assert_same_cdr(messages.path_bytes(s, stamp, frame_id, max_poses), reference)
+
+
+def test_non_ascii_diagnostics_are_utf8_as_rclpy_writes_them(solution):
+    texts = ['\u0394h [ft]', 'Mach \u2248 0.9', '\u9ad8\u5ea6', '\u2708\ufe0f', '']
+    statuses = [(2, '/\u00e9quipe/climb_planner: planner', texts[k % 5], '/\u00e9quipe',
+                 [(texts[(k + j) % 5], texts[(k + 2 * j) % 5]) for j in range(k)])
+                for k in range(5)]
+    stamp = Time(sec=3, nanosec=4)
+    reference = DiagnosticArray(status=[
+        DiagnosticStatus(level=bytes((level,)), name=name, message=message,
+                         hardware_id=hardware_id,
+                         values=[KeyValue(key=k, value=v) for k, v in values])
+        for level, name, message, hardware_id, values in statuses])
+    reference.header.stamp = stamp
+    assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)
+
+
+def test_the_bytes_self_check_passes_here_and_catches_a_wrong_layout(monkeypatch):
+    assert messages.cdr_mismatches() == []
+    right = messages.trajectory_bytes
+    monkeypatch.setattr(messages, 'trajectory_bytes',
+                        lambda solution: b'\x00\x00' + right(solution)[2:])     # big-endian
+    assert messages.cdr_mismatches() == ['~/trajectory']
+
+
+@pytest.mark.parametrize('target, extra', [(40000.0, {}), (35000.0, {'max_iterations': 1}),
+                                           (35000.0, {'nodes': 2, 'max_iterations': 1})])
+def test_a_failed_plan_reason_carries_every_field_exactly(target, extra):
+    failed = solve_climb(target, 960.0, 40.0, **{'nodes': 500, **extra})
+    assert not failed.converged
+    status, message, fields = messages.parse_failure(messages.failure_reason(failed))
+    assert (status, message) == (failed.status.value, failed.message)
+    assert fields == {'iterations': failed.iterations, 'nodes': failed.nodes,
+                      'scheme': failed.scheme, 'horizon': 40.0,
+                      'solve_time_s': failed.solve_time_s,
+                      'highest_reachable': failed.highest_reachable,
+                      **{name: pytest.approx(getattr(failed, name), nan_ok=True)
+                         for name in ('residual', 'update', 'error_estimate')}}
+    for name in ('residual', 'update', 'error_estimate'):
+        assert repr(fields[name]) == repr(float(getattr(failed, name)))
