@@ -86,7 +86,7 @@ def test_installed_cli_solves(install):
 
 
 def test_yaml_lists_every_parameter_with_its_default():
-    from climb_planner.node import AIRCRAFT_PARAMETERS, OUTPUT_PARAMETERS, SOLVER_PARAMETERS
+    from climb_planner.parameters import DECLARED_PARAMETERS
     import yaml
 
     def flatten(tree, prefix=''):
@@ -97,8 +97,7 @@ def test_yaml_lists_every_parameter_with_its_default():
                 yield prefix + key, value
     listed = dict(flatten(yaml.safe_load((ROOT / 'config/climb_planner.yaml').read_text())
                           ['/**']['ros__parameters']))
-    declared = {name: default for name, (default, _, _) in
-                {**SOLVER_PARAMETERS, **AIRCRAFT_PARAMETERS, **OUTPUT_PARAMETERS}.items()}
+    declared = {name: default for name, (default, _, _) in DECLARED_PARAMETERS.items()}
     assert listed == declared
 
 

@@ -108,7 +108,8 @@ def test_a_long_kernel_lets_other_python_threads_run():
     """While a 10^6-step plan's linearising pass runs, another thread keeps counting.
 
     The control is the same kernel compiled with ``nogil=False``: during it the
-    other thread gets at most the one switch interval before the call.
+    other thread gets at most the switch interval before the call (and, now and
+    then, the one it was in: hence the medians of five calls each).
     """
     import numba
     from climb_planner import newton
@@ -123,11 +124,11 @@ def test_a_long_kernel_lets_other_python_threads_run():
     interval = sys.getswitchinterval()
     sys.setswitchinterval(1e-4)
     try:
-        released = [_progress_beside(ours, args) for _ in range(3)]
-        held = [_progress_beside(holding, args) for _ in range(3)]
+        released = sorted(_progress_beside(ours, args) for _ in range(5))
+        held = sorted(_progress_beside(holding, args) for _ in range(5))
     finally:
         sys.setswitchinterval(interval)
-    assert min(released) > 20 * max(held), (released, held)
+    assert released[2] > 20 * held[2], (released, held)        # the medians
 
 
 def copy_package(target):

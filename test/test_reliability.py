@@ -85,7 +85,12 @@ def test_fuzzed_parameter_sets_keep_old_values_when_refused(planner):
             # rclpy's own rule: unsetting a name that is not declared changes nothing.
             assert value.type == 0 and after == before      # 0: PARAMETER_NOT_SET
         elif result.successful:
-            assert value.type != 0 and after[0] == value    # the node's own: never unset
+            assert value.type != 0                          # the node's own: never unset
+            if value.type == INTEGER and before[0].type == DOUBLE:
+                # An integer for a double parameter is taken as that double.
+                assert (after[0].type, after[0].double_value) == (DOUBLE, value.integer_value)
+            else:
+                assert after[0] == value
             # Put it back so the next example starts from a working node.
             assert client.set_parameter(Parameter(name=name, value=before[0])).successful
         else:
