@@ -167,7 +167,9 @@ class ClimbPlannerNode(Node):
         names this node does not have are reported, not refused: one params
         file often serves many nodes.
         """
-        given = self._parameter_overrides      # rclpy's start-up values, by name
+        # rclpy's start-up values by name (Node keeps them there for declare_parameter;
+        # without it, rclpy's own type check refuses an integer for a double).
+        given = getattr(self, '_parameter_overrides', {})
         for name in DOUBLE_PARAMETERS & given.keys():
             given[name] = self._doubles_from_integers([given[name]])[0]
         for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
