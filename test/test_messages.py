@@ -299,6 +299,17 @@ def test_path_bytes_are_the_same_without_numba():
     assert done.stdout.strip() == path_digest()
 
 
+def reference_diagnostics(stamp, statuses):
+    """Build a DiagnosticArray message object of (level, name, message, id, values) tuples."""
+    reference = DiagnosticArray(status=[
+        DiagnosticStatus(level=bytes((level,)), name=name, message=message,
+                         hardware_id=hardware_id,
+                         values=[KeyValue(key=k, value=v) for k, v in values])
+        for level, name, message, hardware_id, values in statuses])
+    reference.header.stamp = stamp
+    return reference
+
+
 @pytest.mark.parametrize('seed', range(6))
 def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
     """Every level, string lengths 0-40 (each alignment), 0 to 30 values."""
@@ -315,12 +326,7 @@ def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
                   [(word(), word()) for _ in range(rng.integers(0, 31))])
                  for _ in range(rng.integers(0, 4))]
     stamp = Time(sec=1_797_000_000 + seed, nanosec=999_999_999 - seed)
-    reference = DiagnosticArray(status=[
-        DiagnosticStatus(level=bytes((level,)), name=name, message=message,
-                         hardware_id=hardware_id,
-                         values=[KeyValue(key=k, value=v) for k, v in values])
-        for level, name, message, hardware_id, values in statuses])
-    reference.header.stamp = stamp
+    reference = reference_diagnostics(stamp, statuses)
     assert reference.status[0] == health.status('climb_planner: planner', '/climb_planner')
     assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)
 
@@ -341,12 +347,7 @@ def test_non_ascii_diagnostics_are_utf8_as_rclpy_writes_them(solution):
                  [(texts[(k + j) % 5], texts[(k + 2 * j) % 5]) for j in range(k)])
                 for k in range(5)]
     stamp = Time(sec=3, nanosec=4)
-    reference = DiagnosticArray(status=[
-        DiagnosticStatus(level=bytes((level,)), name=name, message=message,
-                         hardware_id=hardware_id,
-                         values=[KeyValue(key=k, value=v) for k, v in values])
-        for level, name, message, hardware_id, values in statuses])
-    reference.header.stamp = stamp
+    reference = reference_diagnostics(stamp, statuses)
     assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)
 
 
