@@ -182,7 +182,12 @@ def test_a_stop_at_any_moment_of_a_cold_start(tmp_path, ros):
         text = log.read_text()
         context = f'run {k} (seed {seed}), {number!r} at {moment:.2f} s: {text!r}'
         assert status == 0 and not any(fault in text for fault in FAULTS), context
-        assert processes_with(str(cache)) == [], context          # the helper too
+        # The helper too: killed by the node, or (started in the very instant of the
+        # stop) ending on its own as soon as it reads that its stdin closed.
+        deadline = time.monotonic() + 10.0
+        while processes_with(str(cache)) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert processes_with(str(cache)) == [], context
         with contextlib.suppress(ProcessLookupError):
             os.killpg(process.pid, 0)
             pytest.fail(f'a process is left in the group: {context}')
