@@ -184,7 +184,7 @@ class ClimbPlannerNode(Node):
                     raise StartupError(f'parameter {name}: {result.reason}, {_STARTUP_ORIGIN}')
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
-        for name in sorted(given.keys() - self._parameters.keys()):
+        for name in sorted(name for name in given if not self.has_parameter(name)):
             self.get_logger().warning(f'start-up parameter {name!r} is not a parameter of '
                                       'this node: ignored')
 
