@@ -13,7 +13,7 @@ and an unreachable target: the reachability search) and writing a tiny
 the RK4 and rk8 marches and the ~/path writer in a second process while this
 one compiles the sweep, the Euler passes, rk8's residual pass and the Euler
 march, then Newton, loading the other's work from the cache (numba's own front
-end, not LLVM, is what costs): on two cores ~6.4 s instead of ~9.5 s. When the
+end, not LLVM, is what costs): on two cores 6-7 s instead of ~9.5 s. When the
 cache is complete (a marker file) it only loads. The helper runs in a session
 of its own (a terminal's Ctrl-C reaches the node only) and ends when this
 process does, however it ends; ``stop_helper`` ends it at once.
