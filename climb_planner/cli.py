@@ -16,6 +16,7 @@ import math
 import os
 import sys
 
+from . import reach_cli
 from .inputs import DEFAULTS, REQUIRED_INPUTS
 from .model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
 from .precompile import precompile
@@ -43,6 +44,8 @@ PROBLEM_OPTIONS = (
     ('--max-iterations', int, 'Newton iterations allowed per grid, 1 ... 1000'),
     ('--scheme', str, "'euler' (the paper's), 'rk4' or 'rk8' (eighth order: few steps; an "
      'error bound, not an estimate)'),
+    ('--climb', str, "'shallow' (the root gamma(0) below that of the highest reachable "
+     "altitude) or 'steep' (above it)"),
 )
 UNITS = dict(zip(('t',) + STATE_NAMES, ('s',) + STATE_UNITS))
 
@@ -77,7 +80,7 @@ def build_parser():
                      'and Newton). Units: ft, rad, ft/s, s. Exit status: 0 converged, 1 not '
                      'converged or unreachable, 2 invalid input, 3 I/O or environment problem.')
     parser.add_argument('--version', action='version', version=f'climb_planner {_version()}')
-    commands = parser.add_subparsers(dest='command', metavar='{solve,call}')
+    commands = parser.add_subparsers(dest='command', metavar='{solve,call,reach,envelope}')
     solve = commands.add_parser('solve', help='solve in this process')
     call = commands.add_parser('call', help="call a running node's ~/plan service")
     for command, defaults in ((solve, 'solve'), (call, 'call')):
@@ -102,16 +105,28 @@ def build_parser():
                             help='write a figure of h, gamma, V, x against t; the format '
                             'follows the extension (png, pdf, svg, jpg, ...; a converged plan '
                             'only; needs matplotlib)')
-    solve.add_argument('--aircraft', metavar='NAME=VALUE', action='append', default=[],
-                       help="change a constant of the paper's aircraft (repeatable): "
-                       + '; '.join(f'{name} = {value:g}: {AIRCRAFT_DESCRIPTIONS[name]}'
-                                   for name, value in PAPER_AIRCRAFT.as_dict().items()))
+    _add_aircraft(solve)
     call.add_argument('--timeout', type=float, default=30.0,
                       help='seconds to wait for the service and the trajectory, > 0 '
                       '(default 30)')
     call.add_argument('--node', default='/climb_planner',
                       help='fully qualified node name (default /climb_planner)')
+    for command in reach_cli.add_commands(commands, _add_reach_accuracy):
+        _add_aircraft(command)
     return parser
+
+
+def _add_reach_accuracy(command):
+    command.add_argument('--accuracy', type=float, help='relative error of the altitudes '
+                         '(over 1 + |h|), 0 < accuracy < 1 (default '
+                         f'{reach_cli.DEFAULT_ACCURACY:g})')
+
+
+def _add_aircraft(command):
+    command.add_argument('--aircraft', metavar='NAME=VALUE', action='append', default=[],
+                         help="change a constant of the paper's aircraft (repeatable): "
+                         + '; '.join(f'{name} = {value:g}: {AIRCRAFT_DESCRIPTIONS[name]}'
+                                     for name, value in PAPER_AIRCRAFT.as_dict().items()))
 
 
 def problem_arguments(args):
@@ -157,6 +172,9 @@ def _summary(converged, status, message, values, initial=None, final=None):
         'error_estimate': _finite(values['error_estimate']),
         'solve_time_s': values['solve_time_s'],
         'nodes': values['nodes'], 'scheme': values['scheme'], 'horizon': values['horizon'],
+        'climb': values['climb'],
+        'other_climb_gamma0': (_finite(values['other_climb_gamma0'])
+                               if values.get('other_climb_gamma0') is not None else None),
         'initial': initial, 'final': final, 'units': UNITS,
     }
 
@@ -170,7 +188,7 @@ def summary(solution):
     converged = solution.converged
     values = {name: getattr(solution, name) for name in (
         'highest_reachable', 'iterations', 'residual', 'update', 'error_estimate',
-        'solve_time_s', 'nodes', 'scheme')}
+        'solve_time_s', 'nodes', 'scheme', 'climb', 'other_climb_gamma0')}
     values['horizon'] = float(solution.t[-1])
     return _summary(converged, solution.status.value, solution.message, values,
                     solution.state(0) if converged else None,
@@ -198,7 +216,10 @@ def describe(summary_):
             lines.append(f"highest reachable h(t_f) ~ {summary_['highest_reachable']:.3f} ft")
         return '\n'.join(lines)
     initial, final = summary_['initial'], summary_['final']
-    lines.append(f"gamma(0) = {initial['gamma']:.10f} rad")
+    other = summary_['other_climb_gamma0']
+    lines.append(f"gamma(0) = {initial['gamma']:.10f} rad, the {summary_['climb']} climb ("
+                 + (f"the other starts at gamma(0) = {other:.10f} rad)" if other is not None
+                    else 'no other climb to this target)'))
     lines.append(f"t_f = {summary_['horizon']:g} s: h = {final['h']:.3f} ft, "
                  f"gamma = {final['gamma']:.10f} rad, V = {final['V']:.6f} ft/s, "
                  f"x = {final['x']:.6f} ft")
@@ -247,11 +268,12 @@ def write_plot(solution, path):
 
 def check_outputs(args):
     """Refuse output options that cannot work, before any solving (exit status 2)."""
-    if args.plot:
-        extension = args.plot.rpartition('.')[2].lower() if '.' in args.plot else ''
+    plot = getattr(args, 'plot', None)                  # reach has none
+    if plot:
+        extension = plot.rpartition('.')[2].lower() if '.' in plot else ''
         formats = _plot_formats()
         if extension not in formats:
-            raise UsageError(f'--plot {args.plot}: unknown format {extension!r}; the extension '
+            raise UsageError(f'--plot {plot}: unknown format {extension!r}; the extension '
                              f'must be one of {", ".join(sorted(formats))}')
     timeout = getattr(args, 'timeout', None)            # call only
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
@@ -308,6 +330,40 @@ def _call(args):
     return report(summary(solution), solution, args)
 
 
+def _answer(compute, args):
+    """Run a feasibility question on the paper's aircraft or ``--aircraft``'s."""
+    aircraft = aircraft_argument(args.aircraft)
+    precompile()
+    try:
+        return compute(args, aircraft)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
+def _reach(args):
+    summary_, reachable = _answer(reach_cli.reach_summary, args)
+    print(json.dumps(summary_, allow_nan=False) if args.json
+          else reach_cli.describe_reach(summary_))
+    return EXIT_CONVERGED if reachable else EXIT_NOT_CONVERGED
+
+
+def _envelope(args):
+    result = _answer(reach_cli.envelope_result, args)
+    print(json.dumps(reach_cli.envelope_summary(result), allow_nan=False) if args.json
+          else reach_cli.describe_envelope(result))
+    for flag, write in (('csv', reach_cli.write_envelope_csv),
+                        ('plot', reach_cli.write_envelope_plot)):
+        path = getattr(args, flag)
+        if path:
+            try:
+                write(result, path)
+            except BrokenPipeError:
+                raise
+            except OSError as error:
+                raise EnvironmentProblem(f'--{flag} {path}: {error.strerror or error}') from None
+    return EXIT_CONVERGED
+
+
 def main(argv=None):
     """Entry point of the ``climb_planner`` console script; return the exit status.
 
@@ -330,10 +386,12 @@ def _run(argv):
         args = parser.parse_args(argv)
         if args.command is None:
             parser.print_help()                           # usage on stdout, the error below
-            raise UsageError('choose a command: solve (in this process) or call (a running '
-                             'node); climb_planner COMMAND --help tells more')
+            raise UsageError('choose a command: solve (in this process), call (a running '
+                             'node), reach or envelope (what a climb can reach); '
+                             'climb_planner COMMAND --help tells more')
         check_outputs(args)
-        return {'solve': _solve, 'call': _call}[args.command](args)
+        return {'solve': _solve, 'call': _call, 'reach': _reach,
+                'envelope': _envelope}[args.command](args)
     except UsageError as error:
         _error(error)
         return EXIT_INVALID

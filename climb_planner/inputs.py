@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import rules
+from .climbs import CLIMBS
 from .schemes import SCHEMES
 
 #: Working memory of a solve per time step: u and the previous iterate (8
@@ -49,6 +50,7 @@ INPUT_RULES = {
     'residual_tolerance': rules.positive,
     'max_iterations': functools.partial(rules.integer, low=1, high=MAX_ITERATIONS_CAP),
     'scheme': _choice,
+    'climb': functools.partial(_choice, choices=CLIMBS),
 }
 
 #: The inputs ``solve_climb`` cannot do without.
@@ -57,7 +59,7 @@ REQUIRED_INPUTS = ('target_altitude', 'initial_speed', 'horizon')
 #: Every default of an optional input. ``accuracy`` 0 means: use ``nodes``.
 DEFAULTS = {'initial_altitude': 0.0, 'initial_x': 0.0, 'nodes': 10000, 'accuracy': 0.0,
             'tolerance': 1e-10, 'residual_tolerance': 1e-10, 'max_iterations': 50,
-            'scheme': 'euler'}
+            'scheme': 'euler', 'climb': 'shallow'}
 
 
 def check_input(name, value):
@@ -82,3 +84,4 @@ class Problem(NamedTuple):
     tolerance: float
     residual_tolerance: float
     max_iterations: int
+    climb: str = 'shallow'  # or 'steep' (``climbs``)

@@ -50,6 +50,7 @@ REQUEST_FIELDS = {
     'residual_tolerance': 'double',
     'max_iterations': 'integer',
     'scheme': 'string',              # 'euler', 'rk4' or 'rk8'
+    'climb': 'string',               # 'shallow' or 'steep'
 }
 FIELD_UNITS = {'target_altitude': 'ft', 'initial_speed': 'ft/s', 'horizon': 's',
                'initial_altitude': 'ft', 'initial_x': 'ft'}
@@ -80,6 +81,9 @@ _KINDS = {
     'integer': ((ParameterType.PARAMETER_INTEGER,), 'an integer',
                 '{type: 2, integer_value: ...}'),
     'string': ((ParameterType.PARAMETER_STRING,), 'a string', '{type: 4, string_value: ...}'),
+    'double_array': ((ParameterType.PARAMETER_DOUBLE_ARRAY, ParameterType.PARAMETER_INTEGER_ARRAY),
+                     'an array of doubles or of integers',
+                     '{type: 8, double_array_value: [...]} (or type: 7, integer_array_value)'),
 }
 
 
@@ -104,7 +108,7 @@ def _misplaced_value(value):
 
 
 def _value_of(parameter, kind):
-    """Return the Python value of a request parameter of kind 'double', 'integer' or 'string'.
+    """Return the Python value of a request parameter of a kind of ``_KINDS``.
 
     A value left in another field than the one its ``type`` reads (``{type: 3,
     integer_value: 40}`` reads double_value, 0.0) is refused with a hint, and so
@@ -124,20 +128,24 @@ def _value_of(parameter, kind):
         raise RequestError(
             f'{parameter.name}: type {_type_label(value.type)} reads '
             f'{_VALUE_FIELDS[value.type]}, but {misplaced[0]} holds {misplaced[1]!r}')
-    return getattr(value, _VALUE_FIELDS[value.type])   # an integer where a double is expected
+    held = getattr(value, _VALUE_FIELDS[value.type])   # an integer where a double is expected
+    return [float(item) for item in held] if kind == 'double_array' else held
 
 
-def parse_plan_request(parameters):
-    """Turn the parameters of a ~/plan request into ``solve_climb`` keywords.
+def parse_request(parameters, fields, required, check, units):
+    """Turn the parameters of a request into keywords, by the field table ``fields``.
 
     Parameters
     ----------
     parameters : sequence of rcl_interfaces.msg.Parameter
-
-    Returns
-    -------
-    dict
-        The fields given, checked with the solver's rules.
+    fields : dict
+        Field name -> kind (``_KINDS``).
+    required : sequence of str
+        The fields a request must give.
+    check : callable
+        ``check(name, value)``: the value by the field's rule, or ValueError.
+    units : dict
+        Field name -> unit, for the message of a missing field.
 
     Raises
     ------
@@ -148,20 +156,28 @@ def parse_plan_request(parameters):
     inputs = {}
     for parameter in parameters:
         name = parameter.name
-        if name not in REQUEST_FIELDS:
-            raise RequestError(f'unknown field {name!r}; expected one of '
-                               + ', '.join(REQUEST_FIELDS))
+        if name not in fields:
+            raise RequestError(f'unknown field {name!r}; expected one of ' + ', '.join(fields))
         if name in inputs:
             raise RequestError(f'{name} given more than once')
         try:
-            inputs[name] = check_input(name, _value_of(parameter, REQUEST_FIELDS[name]))
+            inputs[name] = check(name, _value_of(parameter, fields[name]))
         except ValueError as error:
             raise RequestError(str(error)) from None
-    missing = [name for name in REQUIRED_INPUTS if name not in inputs]
+    missing = [name for name in required if name not in inputs]
     if missing:
         raise RequestError('missing required field(s): ' + ', '.join(
-            f'{name} [{FIELD_UNITS[name]}]' for name in missing))
+            f'{name} [{units[name]}]' if name in units else name for name in missing))
     return inputs
+
+
+def parse_plan_request(parameters):
+    """Turn the parameters of a ~/plan request into ``solve_climb`` keywords (``parse_request``).
+
+    The fields given, checked with the solver's rules; RequestError names a
+    field that is missing, unknown, repeated, of the wrong type or breaks its rule.
+    """
+    return parse_request(parameters, REQUEST_FIELDS, REQUIRED_INPUTS, check_input, FIELD_UNITS)
 
 
 def _trajectory_layout(solution):
@@ -248,7 +264,8 @@ def plan_reason(plan_number, stamp, solution):
             f'solve_time_s={solution.solve_time_s!r} '
             f'nodes={solution.nodes} scheme={solution.scheme} '
             f'warm_start={"yes" if solution.warm_start else "no"} '
-            f'coarse_iterations={solution.coarse_iterations}; '
+            f'coarse_iterations={solution.coarse_iterations} climb={solution.climb} '
+            f'other_climb_gamma0={solution.other_climb_gamma0!r}; '
             f'final at t={float(solution.t[-1])!r} s: '
             f"gamma={final['gamma']!r} rad, V={final['V']!r} ft/s, x={final['x']!r} ft")
 
@@ -256,7 +273,7 @@ def plan_reason(plan_number, stamp, solution):
 _FIELD = re.compile(r'(\w+)=([^\s,;]+)')
 
 #: The fields a failed plan's reason carries after its message (``failure_reason``).
-FAILURE_FIELDS = ('iterations', 'nodes', 'scheme', 'horizon', 'residual', 'update',
+FAILURE_FIELDS = ('iterations', 'nodes', 'scheme', 'climb', 'horizon', 'residual', 'update',
                   'error_estimate', 'solve_time_s', 'highest_reachable')
 
 
@@ -268,17 +285,20 @@ def failure_reason(solution):
     writes them, ``None`` for a highest reachable altitude that was not sought).
     """
     values = {'iterations': solution.iterations, 'nodes': solution.nodes,
-              'scheme': solution.scheme, 'horizon': float(solution.t[-1]),
+              'scheme': solution.scheme, 'climb': solution.climb,
+              'horizon': float(solution.t[-1]),
               'residual': solution.residual, 'update': solution.update,
               'error_estimate': solution.error_estimate,
               'solve_time_s': solution.solve_time_s,
               'highest_reachable': (None if solution.highest_reachable is None
                                     else float(solution.highest_reachable))}
-    fields = ' '.join(f'{name}={values[name]!r}' if name != 'scheme' else
-                      f'{name}={values[name]}' for name in FAILURE_FIELDS)
+    fields = ' '.join(f'{name}={values[name]}' if name in _WORD_FIELDS else
+                      f'{name}={values[name]!r}' for name in FAILURE_FIELDS)
     return f'plan failed ({solution.status.value}): {solution.message} [{fields}]'
 
 
+#: Fields written as bare words (not ``repr``).
+_WORD_FIELDS = ('scheme', 'climb')
 _FAILED = re.compile(r'^plan failed \((\w+)\): (.*) \[([^\[\]]*)\]$')
 
 
@@ -296,7 +316,7 @@ def parse_failure(reason):
         return None
     values = {}
     for name, value in fields.items():
-        if name == 'scheme':
+        if name in _WORD_FIELDS:
             values[name] = value
         elif value == 'None':
             values[name] = None
@@ -322,7 +342,9 @@ def solution_from_messages(reason, trajectory):
         update=float(fields['update']), error_estimate=float(fields['error_estimate']),
         solve_time_s=float(fields['solve_time_s']),
         scheme=fields['scheme'], warm_start=fields['warm_start'] == 'yes',
-        coarse_iterations=int(fields['coarse_iterations']), **arrays)
+        coarse_iterations=int(fields['coarse_iterations']), climb=fields['climb'],
+        other_climb_gamma0=(None if fields['other_climb_gamma0'] == 'None'
+                            else float(fields['other_climb_gamma0'])), **arrays)
 
 
 def matches(reason, trajectory):

@@ -47,7 +47,7 @@ from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverriding
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
-from . import messages, parameters, precompile
+from . import feasibility, messages, parameters, precompile
 from ._jit import INTERPRETED_BECAUSE, numba
 from .entry import StopSignals
 from .memory import keep_freed_memory
@@ -139,6 +139,8 @@ class ClimbPlannerNode(Node):
         self._path = self.create_publisher(Path, '~/path', LATCHED,
                                            qos_overriding_options=overrides)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._envelope = self.create_publisher(Float64MultiArray, '~/envelope', LATCHED,
+                                               qos_overriding_options=overrides)
         self.add_pre_set_parameters_callback(self._doubles_from_integers)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._parameters_changed)
@@ -209,6 +211,11 @@ class ClimbPlannerNode(Node):
         self._parameter_service = ParameterService(self)
         self.create_service(SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
                             callback_group=MutuallyExclusiveCallbackGroup())
+        # The feasibility questions in a group of their own: a map does not hold up a plan.
+        questions = MutuallyExclusiveCallbackGroup()
+        for name, answer in (('~/reach', self._reach), ('~/envelope', self._map)):
+            self.create_service(SetParametersAtomically, name, answer, qos_profile=REQUESTS,
+                                callback_group=questions)
         # A steady clock: diagnostics go on at 1 Hz under use_sim_time with no /clock too.
         self.create_timer(DIAGNOSTICS_PERIOD, self._tick,
                           callback_group=MutuallyExclusiveCallbackGroup(),
@@ -346,6 +353,35 @@ class ClimbPlannerNode(Node):
         self._path.publish(path)
         self._record(settings, solution, (self._plans, stamp))
         return self._answer(response, True, messages.plan_reason(self._plans, stamp, solution))
+
+    def _reach(self, request, response):
+        """Answer one ~/reach request: the band and/or the shortest horizon (``feasibility``)."""
+        return self._question(request, response, lambda current: feasibility.answer_reach(
+            request.parameters, current.solver, current.aircraft))
+
+    def _map(self, request, response):
+        """Answer one ~/envelope request: compute the map, publish it latched on ~/envelope."""
+        def answer(current):
+            result, reason = feasibility.answer_envelope(request.parameters, current.solver,
+                                                         current.aircraft)
+            self._envelope.publish(feasibility.envelope_message(result))
+            return reason
+        return self._question(request, response, answer)
+
+    def _question(self, request, response, answer):
+        """Answer a feasibility request with ``answer(settings)``; refuse bad input as ~/plan does."""
+        try:
+            with self._work():
+                try:
+                    return self._answer(response, True, answer(self._current_settings()))
+                except messages.RequestError as error:
+                    return self._answer(response, False, f'invalid request: {error}')
+                except Exception as error:  # the node answers, whatever happened
+                    self.get_logger().error(traceback.format_exc())
+                    return self._answer(response, False,
+                                        f'internal error: {type(error).__name__}: {error}')
+        except _Closing:
+            return self._answer(response, False, 'node is shutting down')
 
     def _record(self, settings, solution, plan, error=None):
         """Note a request's outcome in the health record and publish /diagnostics now.

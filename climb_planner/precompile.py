@@ -7,14 +7,13 @@ for the compiler.
 
 Every kernel has one specialisation (its arguments are always arrays of the
 same kinds, floats and ints); ``precompile`` reaches all of them by running
-tiny solves down every path (every scheme, the coarse-grid ladder, a warm start
-and an unreachable target: the reachability search) and writing a tiny
-~/path. With an empty cache it compiles the RK4 passes, rk8's linearising pass,
-the RK4 and rk8 marches and the ~/path writer in a second process while this
-one compiles the sweep, the Euler passes, rk8's residual pass and the Euler
-march, then Newton, loading the other's work from the cache (numba's own front
-end, not LLVM, is what costs): on two cores 6-7 s instead of ~9.5 s. When the
-cache is complete (a marker file) it only loads. The helper runs in a session
+tiny solves down every path (every scheme, the coarse-grid ladder, a warm start,
+a steep climb and an unreachable target: the surveys of ``landscape``), the
+feasibility answers (``reach``) and writing a tiny ~/path. With an empty cache
+it compiles the landscape's kernels, the RK4 passes and the ~/path writer in a
+second process while this one compiles the sweep, the Euler and rk8 passes,
+then Newton, loading the other's work from the cache. When the cache is
+complete (a marker file) it only loads. The helper runs in a session
 of its own (a terminal's Ctrl-C reaches the node only) and ends when this
 process does, however it ends; ``stop_helper`` ends it at once.
 """
@@ -26,12 +25,12 @@ import time
 
 import numpy as np
 
-from . import cdr, poses
+from . import cdr, landscape, poses, reach
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 from .guess import straight_line_guess
 from .model import PAPER_AIRCRAFT
 from .newton import PASS_KERNELS
-from .schemes import EULER, MARCHES, RK4, RK8, SCHEMES
+from .schemes import EULER, RK4, RK8, SCHEMES
 from .solver import solve_climb
 from .sweep import back_substitute
 
@@ -54,10 +53,11 @@ def _compile_passes(scheme, modes=(True, False)):
 
 
 def _solve_reachable():
-    """Run tiny solves down every path of a reachable target: ladder, Newton, warm start."""
+    """Run tiny solves down every path of a reachable target: ladder, Newton, warm start, steep."""
     for scheme in SCHEMES:
         first = solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme)
         solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme, initial_guess=first)
+        solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme, climb='steep')
 
 
 def _solve_unreachable():
@@ -72,18 +72,27 @@ def _build_path():
     cdr.path((0, 0), 'map', *poses.path_poses(samples, samples, samples, samples, (0, 0), 2))
 
 
-def _compile_march(scheme):
-    """Compile the forward march of one scheme (the reachability search)."""
-    MARCHES[scheme](1.0, 0.0, 960.0, 0.0, 10.0, 4, PAPER_AIRCRAFT.kernel_constants())
+def _compile_landscape():
+    """Compile the marches and the searches of ``landscape`` (every scheme's surveys)."""
+    constants = PAPER_AIRCRAFT.kernel_constants()
+    landscape.march_path(EULER, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 4)
+    landscape.survey(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, lowest=True)
+    landscape.roots_in(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, 1.0, 1.3, True, 1.1)
+    landscape.final_altitudes(RK8, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 2)
+
+
+def _answer_reach():
+    """Run the feasibility answers: a band, a shortest horizon, a tiny envelope."""
+    reach.reachable_band(960.0, 40.0)
+    reach.shortest_horizon(20000.0, 960.0)
+    reach.envelope([500.0, 900.0], [20.0, 40.0], altitudes=[20000.0])
 
 
 def _helper():
-    """Body of the helper process: RK4 passes, rk8 linearising pass, two marches, ~/path."""
+    """Body of the helper process: the landscape's marches and searches, RK4 passes, ~/path."""
+    _compile_landscape()
     _compile_passes(RK4)
-    _compile_passes(RK8, modes=(True,))
     print(_PASSES_DONE, flush=True)
-    _compile_march(RK4)
-    _compile_march(RK8)
     _build_path()
 
 
@@ -157,14 +166,14 @@ def precompile():
         back_substitute(np.zeros((2, 4)), np.zeros((2, 4)), 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
                         np.empty(4))
         _compile_passes(EULER)
-        _compile_passes(RK8, modes=(False,))
-        _compile_march(EULER)
+        _compile_passes(RK8)
         if helper is not None:
-            helper.stdout.readline()    # the passes are cached (or the helper died)
-        _solve_reachable()              # compiles Newton; loads the passes
-        if helper is not None:
-            helper.wait()               # the marches are cached (or the helper died)
+            helper.stdout.readline()    # the landscape and passes are cached (or it died)
+        _solve_reachable()              # compiles Newton; loads the passes and the landscape
         _solve_unreachable()
+        _answer_reach()
+        if helper is not None:
+            helper.wait()               # ~/path is cached (or the helper died)
         _build_path()                   # loaded: the helper wrote it
     finally:
         stop_helper()

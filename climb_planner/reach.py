@@ -1,47 +1,285 @@
-"""The highest altitude a climb can reach: what an unreachable target is told."""
+"""What a climb can reach: the band of final altitudes, the shortest horizon, envelope maps.
+
+All against the exact climb (the ODE), to a relative ``accuracy`` (the plan's
+measure: an error in h [ft] over 1 + max(|h0|, |h|)), by ``rk8`` marches
+(``landscape``). A survey starts on steps of at most ``climbs.PROXY_STEP`` s
+and doubles them until, at the fold, the altitude on N steps, 2N and 4N
+steps shows both that the error falls (the 2N-to-4N change is at most half the
+N-to-2N one: doubling the steps at least halves the error) and that the
+N-to-2N change meets ``accuracy``; the value reported is the 4N one, whose
+error the 2N-to-4N change then bounds.
+"""
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from .schemes import MARCHES
+from .climbs import PROXY_STEP
+from .inputs import check_input
+from .landscape import final_altitudes, survey
+from .model import AircraftParameters, PAPER_AIRCRAFT
+from .rules import positive, real
+from .schemes import RK8
 
-#: gamma(0) [rad] range and resolution of the search for the highest reachable altitude.
-REACH_SEARCH = (-1.5, 1.5)
-REACH_SAMPLES = 31
-REACH_TOLERANCE = 1e-9
+#: Default relative accuracy of the band, the shortest horizon and envelopes.
+DEFAULT_ACCURACY = 1e-6
+#: Most doublings of a survey's steps.
+MAX_DOUBLINGS = 8
+#: A change this small relative to the scale is rounding: it meets any check.
+ROUNDING = 1e-12
+#: ``shortest_horizon`` looks up to this horizon [s] ...
+SHORTEST_HORIZON_LIMIT = 600.0
+#: ... first on horizons this far apart [s], then by Newton's method on t_f
+#: (dH/dt_f at the fold is the climb rate there) to HORIZON_TOLERANCE [s].
+HORIZON_SPACING = 5.0
+HORIZON_TOLERANCE = 1e-9
 
 
-def highest_reachable(problem, nodes):
-    """Return the highest h(t_f) [ft] of the discrete climb over gamma(0), and that gamma(0).
+class Band(NamedTuple):
+    """The final altitudes reachable in a horizon (``reachable_band``)."""
 
-    h(t_f) as a function of gamma(0) (a forward march of the scheme from h0,
-    V0, x0) rises to one maximum and falls: sampled on REACH_SAMPLES points of
-    REACH_SEARCH, then refined by golden-section search around the best sample
-    to REACH_TOLERANCE rad.
+    highest: float          # the highest h(t_f) over gamma(0) [ft]
+    gamma0: float           # its gamma(0) [rad]: the fold
+    lowest: float           # the lowest h(t_f) over gamma(0) in [-pi/2, pi/2] [ft]
+    lowest_gamma0: float    # its gamma(0) [rad]
+    error: float            # bound on the error of highest and lowest [ft]
+    nodes: int              # the rk8 steps behind it
+
+
+class Horizon(NamedTuple):
+    """The shortest horizon to a target (``shortest_horizon``)."""
+
+    horizon: float          # the least t_f [s] at which the target is reachable; nan: none
+    gamma0: float           # gamma(0) [rad] of the only climb there (the fold); nan: none
+    limit: float            # the largest t_f [s] looked at
+
+
+class Envelope(NamedTuple):
+    """Highest reachable altitudes over initial speeds x horizons (``envelope``)."""
+
+    speeds: np.ndarray      # V0 [ft/s], shape (S,)
+    horizons: np.ndarray    # t_f [s], shape (H,)
+    highest: np.ndarray     # [ft], shape (S, H)
+    gamma0: np.ndarray      # the fold's gamma(0) [rad], shape (S, H)
+    error: np.ndarray       # bound on the error of highest [ft], shape (S, H)
+    altitudes: np.ndarray   # targets [ft], shape (A,)
+    shortest: np.ndarray    # shortest horizon [s] to each altitude from each speed, (A, S)
+
+
+def _accuracy(accuracy):
+    value = real('accuracy', accuracy)
+    if not 0.0 < value < 1.0:
+        raise ValueError(f'accuracy must be in (0, 1), got {value!r}')
+    return value
+
+
+def _constants(aircraft):
+    if aircraft is None:
+        return PAPER_AIRCRAFT.kernel_constants()
+    if not isinstance(aircraft, AircraftParameters):
+        raise ValueError(f'aircraft must be an AircraftParameters, got {type(aircraft).__name__}')
+    return aircraft.kernel_constants()
+
+
+def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
+    """Survey exact climbs (1-D arrays) to ``accuracy``; return arrays by name.
+
+    Names: those of ``landscape.survey`` with 'highest' (and 'lowest') the 4N
+    values, plus 'error' (the bound) and 'nodes' (N); 'met' False where
+    MAX_DOUBLINGS did not bring the error within ``accuracy``.
     """
-    d = problem.horizon / nodes
+    count = h0.shape[0]
+    nodes = np.maximum(2, np.ceil(horizon / PROXY_STEP)).astype(np.int64)
+    result = {'error': np.full(count, math.nan), 'nodes': nodes.copy(),
+              'met': np.zeros(count, bool)}
+    pending = np.arange(count)
+    for doubling in range(MAX_DOUBLINGS + 1):
+        if pending.shape[0] == 0:
+            break
+        at = (h0[pending], v0[pending], x0[pending], horizon[pending])
+        fields = survey(RK8, constants, *at, nodes[pending], lowest=lowest)
+        checks = [('highest', 'fold_gamma0')] + ([('lowest', 'lowest_gamma0')] if lowest else [])
+        finest, bound, ok = {}, np.zeros(pending.shape[0]), np.ones(pending.shape[0], bool)
+        for value, where in checks:
+            coarse = fields[value]
+            middle, fine = (final_altitudes(RK8, constants, fields[where], *at,
+                                            factor * nodes[pending]) for factor in (2, 4))
+            scale = 1.0 + np.maximum(np.abs(h0[pending]), np.abs(fine))
+            with np.errstate(invalid='ignore'):         # -inf - -inf: no climb at all
+                first, second = np.abs(coarse - middle), np.abs(middle - fine)
+            ok &= ((first <= accuracy * scale) & (second <= 0.5 * first + ROUNDING * scale)
+                   | (first <= ROUNDING * scale)) & np.isfinite(fine)
+            finest[value] = fine
+            bound = np.maximum(bound, second)
+        store = ok | (doubling == MAX_DOUBLINGS)
+        for name, values in {**fields, **finest}.items():
+            result.setdefault(name, np.full(count, math.nan))[pending[store]] = values[store]
+        result['error'][pending[store]] = bound[store]
+        result['nodes'][pending[store]] = nodes[pending[store]]
+        result['met'][pending[store]] = ok[store]
+        nodes[pending[~ok]] *= 2
+        pending = pending[~ok]
+    return result
 
-    march = MARCHES[problem.scheme]
 
-    def final_altitude(gamma0):
-        return march(gamma0, problem.altitude, problem.speed, problem.x0, d, nodes,
-                     problem.constants)
+def reachable_band(initial_speed, horizon, *, initial_altitude=0.0, initial_x=0.0,
+                   accuracy=DEFAULT_ACCURACY, aircraft=None):
+    """Return the ``Band`` of final altitudes [ft] reachable in ``horizon`` [s] from V0 [ft/s].
 
-    grid = np.linspace(*REACH_SEARCH, REACH_SAMPLES)
-    best = int(np.argmax([final_altitude(g0) for g0 in grid]))
-    low, high = grid[max(best - 1, 0)], grid[min(best + 1, REACH_SAMPLES - 1)]
-    inverse_golden = (math.sqrt(5.0) - 1.0) / 2.0
-    left, right = high - inverse_golden * (high - low), low + inverse_golden * (high - low)
-    f_left, f_right = final_altitude(left), final_altitude(right)
-    while high - low > REACH_TOLERANCE:
-        if f_left < f_right:
-            low, left, f_left = left, right, f_right
-            right = low + inverse_golden * (high - low)
-            f_right = final_altitude(right)
-        else:
-            high, right, f_right = right, left, f_left
-            left = high - inverse_golden * (high - low)
-            f_left = final_altitude(left)
-    gamma0 = 0.5 * (low + high)
-    return final_altitude(gamma0), gamma0
+    Raises ValueError on invalid input (the field and its rule) and when the
+    accuracy is not met within MAX_DOUBLINGS doublings of the steps.
+    """
+    fields = _checked_survey(
+        _constants(aircraft), *(np.array([value]) for value in (
+            check_input('initial_altitude', initial_altitude),
+            check_input('initial_speed', initial_speed), check_input('initial_x', initial_x),
+            check_input('horizon', horizon))), _accuracy(accuracy), lowest=True)
+    _require_met(fields['met'][0], accuracy)
+    return Band(*(float(fields[name][0]) for name in (
+        'highest', 'fold_gamma0', 'lowest', 'lowest_gamma0', 'error')), int(fields['nodes'][0]))
+
+
+def _require_met(met, accuracy):
+    if not met:
+        raise ValueError(f'accuracy {accuracy:g} is not met within {MAX_DOUBLINGS} doublings '
+                         'of the steps: ask for less accuracy')
+
+
+def _horizon_search(constants, targets, h0, v0, x0, accuracy, low, high):
+    """Shortest horizons in brackets [low, high] [s] (1-D arrays): Newton on t_f, safeguarded.
+
+    The target is out of reach at ``low`` and within it at ``high``; the
+    search follows the highest altitude for a climb (target >= h0) and the
+    lowest for a descent. Returns (horizon, gamma0).
+    """
+    climbing = targets >= h0
+    count = targets.shape[0]
+    horizon, gamma0 = high.copy(), np.full(count, math.nan)
+    pending = np.flatnonzero(np.isfinite(high))
+    t = 0.5 * (low + high)
+    for _ in range(200):
+        if pending.shape[0] == 0:
+            break
+        at = t[pending]
+        fields = _checked_survey(constants, h0[pending], v0[pending], x0[pending], at, accuracy,
+                                 lowest=bool((~climbing[pending]).any()))
+        up = climbing[pending]
+        value = np.where(up, fields['highest'], fields['lowest'])
+        rate = np.where(up, fields['highest_rate'], fields['lowest_rate'])
+        gap = np.where(up, value - targets[pending], targets[pending] - value)
+        reached = gap >= 0.0
+        high[pending] = np.where(reached, at, high[pending])
+        low[pending] = np.where(reached, low[pending], at)
+        gamma0[pending] = np.where(up, fields['fold_gamma0'], fields['lowest_gamma0'])
+        step = (value - targets[pending]) / rate
+        following = at - step
+        inside = np.isfinite(following) & (following > low[pending]) & (following < high[pending])
+        following = np.where(inside, following, 0.5 * (low[pending] + high[pending]))
+        done = (np.abs(following - at) <= HORIZON_TOLERANCE * (1.0 + at)) | (
+            high[pending] - low[pending] <= HORIZON_TOLERANCE * (1.0 + at))
+        horizon[pending] = np.where(done, np.where(inside, following, high[pending]), at)
+        t[pending] = following
+        pending = pending[~done]
+    return horizon, gamma0
+
+
+def shortest_horizons(constants, targets, v0, h0, x0, accuracy, limit=SHORTEST_HORIZON_LIMIT):
+    """Vectorised ``shortest_horizon`` over 1-D arrays; returns (horizon, gamma0) arrays.
+
+    Horizons HORIZON_SPACING apart are surveyed up to ``limit`` until the
+    target is within the band; then ``_horizon_search`` between the last two.
+    nan where the target is not reachable up to ``limit``; 0 where it is h0.
+    """
+    count = targets.shape[0]
+    low, high = np.zeros(count), np.full(count, math.nan)
+    steps = np.arange(HORIZON_SPACING, limit + HORIZON_SPACING / 2, HORIZON_SPACING)
+    if steps.shape[0] == 0 or steps[-1] < limit:
+        steps = np.append(steps, limit)
+    pending = np.flatnonzero(targets != h0)
+    chunk = 8
+    for first in range(0, steps.shape[0], chunk):
+        if pending.shape[0] == 0:
+            break
+        grid = steps[first:first + chunk]
+        index = np.repeat(pending, grid.shape[0])
+        at = np.tile(grid, pending.shape[0])
+        fields = _checked_survey(constants, h0[index], v0[index], x0[index], at, accuracy,
+                                 lowest=bool((targets[pending] < h0[pending]).any()))
+        up = targets[index] >= h0[index]
+        within = np.where(up, fields['highest'] >= targets[index],
+                          fields['lowest'] <= targets[index]).reshape(pending.shape[0], -1)
+        found = within.any(axis=1)
+        where = np.argmax(within, axis=1)
+        high[pending[found]] = grid[where[found]]
+        low[pending[found]] = np.where(where[found] > 0, grid[np.maximum(where[found] - 1, 0)],
+                                       steps[first - 1] if first else 0.0)
+        pending = pending[~found]
+    horizon, gamma0 = _horizon_search(constants, targets, h0, v0, x0, accuracy, low, high)
+    horizon[targets == h0], gamma0[targets == h0] = 0.0, 0.0
+    return horizon, gamma0
+
+
+def shortest_horizon(target_altitude, initial_speed, *, initial_altitude=0.0, initial_x=0.0,
+                     accuracy=DEFAULT_ACCURACY, aircraft=None, limit=SHORTEST_HORIZON_LIMIT):
+    """Return the ``Horizon``: the least t_f [s] at which ``target_altitude`` [ft] is reachable.
+
+    From V0 = ``initial_speed`` [ft/s] and h0 = ``initial_altitude`` [ft]: for a
+    climb the least t_f whose highest reachable altitude is the target, for a
+    descent the least whose lowest is; its gamma(0) [rad] is the one climb
+    there. ``horizon`` nan when the target is not reachable up to ``limit`` s.
+    """
+    limit = positive('limit', limit)
+    horizon, gamma0 = shortest_horizons(
+        _constants(aircraft), *(np.array([value]) for value in (
+            check_input('target_altitude', target_altitude),
+            check_input('initial_speed', initial_speed),
+            check_input('initial_altitude', initial_altitude),
+            check_input('initial_x', initial_x))), _accuracy(accuracy), limit)
+    return Horizon(float(horizon[0]), float(gamma0[0]), limit)
+
+
+def reachable_from(problem):
+    """Return the unreachable plan's note: from which horizon its target is reachable."""
+    horizon, _ = shortest_horizons(problem.constants, *(np.array([value]) for value in (
+        problem.target, problem.speed, problem.altitude, problem.x0)), DEFAULT_ACCURACY)
+    if math.isfinite(horizon[0]):
+        return f'reachable from t_f >= {horizon[0]:.6g} s'
+    return f'not reachable with t_f <= {SHORTEST_HORIZON_LIMIT:g} s'
+
+
+def _grid(name, values):
+    array = np.atleast_1d(np.asarray(values, dtype=float))
+    if array.ndim != 1 or array.shape[0] == 0:
+        raise ValueError(f'{name} must be a non-empty 1-D sequence, got shape {array.shape}')
+    for value in array:
+        check_input({'speeds': 'initial_speed', 'horizons': 'horizon'}.get(name, 'target_altitude'),
+                    value)
+    return array
+
+
+def envelope(speeds, horizons, *, initial_altitude=0.0, initial_x=0.0,
+             accuracy=DEFAULT_ACCURACY, altitudes=(), aircraft=None):
+    """Map the highest reachable altitude over speeds [ft/s] x horizons [s].
+
+    Returns an ``Envelope``: ``highest`` and ``gamma0`` of shape (len(speeds),
+    len(horizons)); for each of ``altitudes`` [ft] the shortest horizon from
+    each speed (nan: not reachable within SHORTEST_HORIZON_LIMIT s).
+    """
+    speeds, horizons = _grid('speeds', speeds), _grid('horizons', horizons)
+    altitudes = (_grid('altitudes', altitudes) if np.size(altitudes) else np.empty(0))
+    h0 = check_input('initial_altitude', initial_altitude)
+    x0 = check_input('initial_x', initial_x)
+    accuracy = _accuracy(accuracy)
+    constants = _constants(aircraft)
+    v0, tf = (a.ravel() for a in np.meshgrid(speeds, horizons, indexing='ij'))
+    fields = _checked_survey(constants, np.full(v0.shape, h0), v0, np.full(v0.shape, x0), tf,
+                             accuracy, lowest=False)
+    _require_met(fields['met'].all(), accuracy)
+    shape = (speeds.shape[0], horizons.shape[0])
+    targets, starts = (a.ravel() for a in np.meshgrid(altitudes, speeds, indexing='ij'))
+    shortest = shortest_horizons(constants, targets, starts, np.full(targets.shape, h0),
+                                 np.full(targets.shape, x0), accuracy)[0]
+    return Envelope(speeds, horizons, fields['highest'].reshape(shape),
+                    fields['fold_gamma0'].reshape(shape), fields['error'].reshape(shape),
+                    altitudes, shortest.reshape(altitudes.shape[0], speeds.shape[0]))

@@ -19,6 +19,7 @@ class ClimbStatus(str, Enum):
     STALLED = 'stalled'
     UNREACHABLE = 'unreachable'
     INACCURATE = 'inaccurate'
+    NO_SUCH_CLIMB = 'no_such_climb'
 
 
 MESSAGES = {
@@ -33,9 +34,13 @@ MESSAGES = {
                           'Newton direction reduces the residual ({residual:.3g})'),
     ClimbStatus.UNREACHABLE: ('target {target:.0f} ft is not reachable in {horizon:g} s from '
                               '{speed:g} ft/s; highest reachable ~ {bound:.0f} ft '
-                              '(gamma(0) = {gamma0:.4f} rad)'),
+                              '(gamma(0) = {gamma0:.4f} rad); {shortest}'),
     ClimbStatus.INACCURATE: ('converged on {nodes} steps, but the error estimate '
                              '{error_estimate:.3g} does not meet accuracy {accuracy:g}'),
+    ClimbStatus.NO_SUCH_CLIMB: ('no {climb} climb reaches {target:.0f} ft in {horizon:g} s from '
+                                '{speed:g} ft/s with gamma(0) in [-pi/2, pi/2]: h(t_f) does not '
+                                'fall below the target on that side of the highest reachable '
+                                '~ {bound:.0f} ft (gamma(0) = {gamma0:.4f} rad)'),
 }
 
 
@@ -86,6 +91,13 @@ class ClimbSolution:
     contraction : float
         Newton's quadratic-convergence constant c as measured by this solve
         (``newton``; 0: not measured). A warm start from this plan starts with it.
+    climb : str
+        'shallow' or 'steep': the climb asked for (``climbs``), which a
+        converged plan is.
+    other_climb_gamma0 : float or None
+        gamma(0) [rad] of the other climb to the same target on the plan's
+        scheme and grid (within ~1e-8 rad, ``climbs.other_climb``); None when
+        there is none or the plan did not converge.
     """
 
     t: np.ndarray
@@ -107,6 +119,8 @@ class ClimbSolution:
     highest_reachable: float = None
     error_estimate: float = math.nan
     contraction: float = 0.0
+    climb: str = 'shallow'
+    other_climb_gamma0: float = None
 
     @property
     def nodes(self):

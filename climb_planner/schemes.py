@@ -242,42 +242,47 @@ def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
         _finish(u_n, increment, a, g)
 
 
-@kernel(inline=True)
-def _march(step, gamma0, h0, v0, x0, d, nodes, constants):
-    """Integrate forward with ``step`` from (h0, gamma0, v0, x0); return h after ``nodes`` steps.
+@kernel
+def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
+    """Integrate forward with the step of ``scheme`` (a kernel code) from (h0, gamma0, v0, x0).
 
-    Returns -inf when the state stops being valid (V <= 0 or not finite).
+    Returns h(t_f) [ft] after ``nodes`` steps of d [s], its derivative by
+    gamma(0) [ft/rad] when ``slope`` (the tangent ``s_{n+1} = A_n s_n`` from
+    s_0 = the gamma unit vector; nan otherwise) and the climb rate V sin(gamma)
+    at t_f [ft/s]: -inf, nan, nan when the state stops being valid (V <= 0 or
+    not finite). ``path``, shape (4, nodes + 1), receives every state when it
+    has that many columns. (One kernel for the three schemes: the branch per
+    step costs nothing measurable, three kernels would cost their compile time.)
     """
     u_n = np.array([h0, gamma0, v0, x0])
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
     scratch = np.empty(STEP_SCRATCH)
-    for _ in range(nodes):
-        step(u_n, d, constants, phi, a, g, False, scratch)
+    keep = path.shape[1] == nodes + 1
+    s0, s1, s2 = 0.0, 1.0, 0.0              # d(h, gamma, V) / d gamma(0)
+    for n in range(nodes):
+        if keep:
+            for k in range(4):
+                path[k, n] = u_n[k]
+        if scheme == EULER:
+            euler_step(u_n, d, constants, phi, a, g, slope, scratch)
+        elif scheme == RK4:
+            rk4_step(u_n, d, constants, phi, a, g, slope, scratch)
+        else:
+            rk8_step(u_n, d, constants, phi, a, g, slope, scratch)
         if not (phi[2] > 0.0 and math.isfinite(phi[0] + phi[1] + phi[2])):
-            return -math.inf
+            return -math.inf, math.nan, math.nan
+        if slope:
+            s0, s1, s2 = (a[0, 0] * s0 + a[0, 1] * s1 + a[0, 2] * s2,
+                          a[1, 0] * s0 + a[1, 1] * s1 + a[1, 2] * s2,
+                          a[2, 0] * s0 + a[2, 1] * s1 + a[2, 2] * s2)
         for k in range(4):
             u_n[k] = phi[k]
-    return u_n[0]
-
-
-@kernel
-def march_euler(gamma0, h0, v0, x0, d, nodes, constants):
-    """``_march`` with forward Euler."""
-    return _march(euler_step, gamma0, h0, v0, x0, d, nodes, constants)
-
-
-@kernel
-def march_rk4(gamma0, h0, v0, x0, d, nodes, constants):
-    """``_march`` with RK4."""
-    return _march(rk4_step, gamma0, h0, v0, x0, d, nodes, constants)
-
-
-@kernel
-def march_rk8(gamma0, h0, v0, x0, d, nodes, constants):
-    """``_march`` with ``rk8``."""
-    return _march(rk8_step, gamma0, h0, v0, x0, d, nodes, constants)
+    if keep:
+        for k in range(4):
+            path[k, nodes] = u_n[k]
+    return u_n[0], (s0 if slope else math.nan), u_n[2] * math.sin(u_n[1])
 
 
 @kernel
@@ -304,7 +309,3 @@ def prolong_rk8(coarse, out, d, constants):
                 out[k, ratio * n + s] = phi[k]
     for k in range(4):
         out[k, out.shape[1] - 1] = coarse[k, coarse.shape[1] - 1]
-
-
-#: The forward march of each scheme, by kernel code.
-MARCHES = {EULER: march_euler, RK4: march_rk4, RK8: march_rk8}

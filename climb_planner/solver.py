@@ -17,13 +17,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import accuracy as accuracy_module
+from . import accuracy as accuracy_module, climbs
 from .guess import (companion_nodes, GUESS_POINTS, ladder, resample, warm_start,
                     WARM_START_RESIDUAL)
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
 from .model import AircraftParameters, PAPER_AIRCRAFT
+from .reach import reachable_from
 from .newton import Outcome, relative_residual, run_newton
-from .reach import highest_reachable
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
 from .schemes import EULER, SCHEMES, STEP_NAMES, uniform_grid
 
@@ -38,50 +38,89 @@ class _Plan(NamedTuple):
     bound: tuple                # (highest reachable h(t_f) [ft], its gamma(0) [rad]) or None
     companion: tuple            # (steps, u) of the converged coarser grid, or None
     error_estimate: float
+    other_climb_gamma0: float   # [rad] or None
 
 
-def _plan(problem, nodes, initial_guess, solved, contraction):
-    """Solve on ``nodes`` steps from a warm start, or the ladder seeded by ``solved``."""
-    warm = False
-    outcome = None
+def _newton(problem, nodes, initial_guess, solved, contraction):
+    """Newton on ``nodes`` steps from a warm start, or the ladder seeded by ``solved``.
+
+    Returns (u, outcome or None: a coarse grid failed, warm, coarse
+    iterations, the converged grids).
+    """
     if initial_guess is not None:
         contraction[0] = max(contraction[0], initial_guess.contraction)
         u = warm_start(problem, initial_guess, nodes)
         if relative_residual(problem, u) <= WARM_START_RESIDUAL:
             outcome = run_newton(problem, u, contraction)
-            warm = outcome.status is ClimbStatus.CONVERGED
+            if outcome.status is ClimbStatus.CONVERGED:
+                return u, outcome, True, 0, solved
+    u, solved, coarse_converged, coarse_iterations = ladder(problem, nodes, solved, contraction)
+    outcome = run_newton(problem, u, contraction) if coarse_converged else None
+    return u, outcome, False, coarse_iterations, solved
+
+
+def _land(problem, nodes, u, outcome, exact, contraction):
+    """Return (u, outcome, bound) of the climb asked for on ``nodes`` steps.
+
+    Newton's (u, outcome) when it converged on that climb (``climbs.is_climb``
+    against the exact survey ``exact``); otherwise the root asked for is found
+    on the grid (near the exact one, or by a survey of the grid, which also
+    gives ``bound``: (highest reachable h(t_f) [ft], its gamma(0) [rad])) and
+    Newton starts again from its march. ``outcome`` None: Newton did not run.
+    """
+    if (outcome is not None and outcome.status is ClimbStatus.CONVERGED
+            and climbs.is_climb(climbs.wrapped(u[1, 0]), exact, problem.climb)):
+        return u, outcome, None
     bound = None
-    coarse_iterations = 0
-    if not warm:
-        u, solved, coarse_converged, coarse_iterations = ladder(problem, nodes, solved,
-                                                                contraction)
-        if not coarse_converged:
-            # A coarse grid failed: the target may be out of reach; find out first.
-            bound = highest_reachable(problem, nodes)
-        outcome = (run_newton(problem, u, contraction)
-                   if bound is None or problem.target <= bound[0] else None)
-    if outcome is None or outcome.status is not ClimbStatus.CONVERGED:
-        bound = bound or highest_reachable(problem, nodes)
-        if problem.target > bound[0]:
-            outcome = Outcome(ClimbStatus.UNREACHABLE, outcome.iterations if outcome else 0,
-                              math.inf, math.inf, outcome.history if outcome else (), -1)
-        return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan)
+    root = climbs.grid_root(problem, nodes, exact, problem.climb)
+    if root is None:
+        grid = climbs.grid_survey(problem, nodes)
+        bound = (grid['highest'], grid['fold_gamma0'])
+        root = grid[problem.climb]
+        status = (ClimbStatus.UNREACHABLE if not problem.target <= grid['highest'] else
+                  ClimbStatus.NO_SUCH_CLIMB if not math.isfinite(root) else None)
+        if status is not None:
+            return u, Outcome(status, outcome.iterations if outcome else 0, math.inf, math.inf,
+                              outcome.history if outcome else (), -1), bound
+    u = climbs.shoot(problem, nodes, root)
+    return u, run_newton(problem, u, contraction), bound
+
+
+def _plan(problem, nodes, initial_guess, solved, contraction, exact):
+    """Solve on ``nodes`` steps the climb ``problem.climb`` (``climbs``).
+
+    Newton from a warm start or the ladder, then ``_land`` on the climb asked
+    for; the companion grid of the error estimate likewise.
+    """
+    u, first, warm, coarse_iterations, solved = _newton(problem, nodes, initial_guess, solved,
+                                                        contraction)
+    u, outcome, bound = _land(problem, nodes, u, first, exact, contraction)
+    if outcome is not first:
+        coarse_iterations += first.iterations if first else 0
+        solved = []
+    if outcome.status is not ClimbStatus.CONVERGED:
+        if bound is None:
+            grid = climbs.grid_survey(problem, nodes)
+            bound = (grid['highest'], grid['fold_gamma0'])
+        return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None)
     companion = solved[-1] if solved else None
-    # A warm start, or a ladder that failed: solve the companion from the plan (on half the
-    # steps if N / 8 fails too).
+    # A warm start, a ladder that failed or a shot: solve the companion from the plan (on
+    # half the steps if N / 8 fails too).
     for coarse in sorted({companion_nodes(nodes, problem.scheme), max(nodes // 2, 1)}):
         if companion is not None:
             break
         u_coarse = resample(u, coarse, GUESS_POINTS[problem.scheme])
         extra = run_newton(problem, u_coarse, contraction)
-        coarse_iterations += extra.iterations
-        if extra.status is ClimbStatus.CONVERGED:
+        u_coarse, landed, _ = _land(problem, coarse, u_coarse, extra, exact, contraction)
+        coarse_iterations += extra.iterations + (landed.iterations if landed is not extra else 0)
+        if landed.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
     estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update)
-    return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate)
+    other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact, companion)
+    return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate, other)
 
 
-def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
+def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
     """Solve on the fewest steps whose error estimate meets ``accuracy`` (``accuracy`` module).
 
     Returns
@@ -90,13 +129,15 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
         The plan and the Newton iterations of the grids solved before it.
     """
     nodes = accuracy_module.PILOT_NODES[problem.scheme]
-    plan = _plan(problem, nodes, initial_guess, [], contraction)
+    plan = _plan(problem, nodes, initial_guess, [], contraction, exact)
     before = 0
     for _ in range(accuracy_module.ACCURACY_ROUNDS):
-        if (plan.outcome.status is not ClimbStatus.CONVERGED or plan.companion is None
-                or plan.error_estimate <= accuracy):
+        if plan.outcome.status is not ClimbStatus.CONVERGED or plan.error_estimate <= accuracy:
             break
-        needed = accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate, problem.scheme)
+        # Without a companion (its grid too coarse for the climb): twice the steps.
+        needed = (2 * nodes if plan.companion is None else
+                  accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate,
+                                            problem.scheme))
         if needed > MAX_NODES:
             raise ValueError(
                 f'accuracy must be met within MAX_NODES = {MAX_NODES} steps: {accuracy:g} needs '
@@ -104,9 +145,9 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction):
                 + ('; scheme rk4 meets it with far fewer' if problem.scheme == EULER else
                    '; ask for less accuracy'))
         before += plan.outcome.iterations + plan.coarse_iterations
-        seed = [plan.companion, (nodes, plan.u)]
+        seed = [plan.companion, (nodes, plan.u)] if plan.companion else [(nodes, plan.u)]
         nodes = needed
-        plan = _plan(problem, nodes, None, seed, contraction)
+        plan = _plan(problem, nodes, None, seed, contraction, exact)
     return plan, before
 
 
@@ -116,7 +157,7 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
                 tolerance=DEFAULTS['tolerance'],
                 residual_tolerance=DEFAULTS['residual_tolerance'],
                 max_iterations=DEFAULTS['max_iterations'], scheme=DEFAULTS['scheme'],
-                aircraft=None, initial_guess=None):
+                climb=DEFAULTS['climb'], aircraft=None, initial_guess=None):
     """Plan a climb: solve the discrete two-point problem by damped Newton + sweep.
 
     Boundary conditions: h(0) = initial_altitude, V(0) = initial_speed,
@@ -150,6 +191,11 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         The paper's forward Euler (first order), classical Runge-Kutta (fourth
         order) or Dormand and Prince's eighth-order tableau (``schemes``), all
         solved by the same sweep.
+    climb : {'shallow', 'steep'}
+        Which of the two climbs to a target below the highest reachable
+        altitude: the root gamma(0) nearest below (shallow) or above (steep)
+        the gamma(0) of the highest altitude, on the plan's scheme and grid
+        (``climbs``).
     aircraft : AircraftParameters, optional
         Model constants; the paper's by default.
     initial_guess : ClimbSolution, optional
@@ -163,8 +209,11 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
     ClimbSolution
         ``converged`` False with a ``status`` and ``message`` when Newton does
         not converge, meets a singular sweep, diverges or stalls, the target
-        is above the highest altitude any gamma(0) reaches ('unreachable'), or
-        ``accuracy`` is not met ('inaccurate').
+        is above the highest altitude any gamma(0) reaches ('unreachable'; the
+        message says from which horizon it is reachable), the climb asked for
+        does not exist ('no_such_climb'), or ``accuracy`` is not met
+        ('inaccurate'). gamma is shifted by a multiple of 2 pi so that
+        gamma(0) is in (-pi, pi].
 
     Raises
     ------
@@ -189,16 +238,20 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         constants=aircraft.kernel_constants(),
         tolerance=check_input('tolerance', tolerance),
         residual_tolerance=check_input('residual_tolerance', residual_tolerance),
-        max_iterations=check_input('max_iterations', max_iterations))
+        max_iterations=check_input('max_iterations', max_iterations),
+        climb=check_input('climb', climb))
     nodes = check_input('nodes', nodes)
     accuracy = check_input('accuracy', accuracy)
     contraction = np.zeros(1)
+    exact = climbs.exact_survey(problem)
     if accuracy:
-        plan, before = _plan_to_accuracy(problem, accuracy, initial_guess, contraction)
+        plan, before = _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact)
     else:
-        plan, before = _plan(problem, nodes, initial_guess, [], contraction), 0
+        plan, before = _plan(problem, nodes, initial_guess, [], contraction, exact), 0
     u, (status, iterations, residual, update, history, step), bound = (
         plan.u, plan.outcome, plan.bound)
+    turns = climbs.wrapped(u[1, 0]) - u[1, 0]
+    gamma = u[1] + turns if turns else u[1]
     if status is ClimbStatus.CONVERGED and accuracy and not plan.error_estimate <= accuracy:
         status = ClimbStatus.INACCURATE
     message = MESSAGES[status].format(
@@ -206,14 +259,18 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,
         bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan,
-        nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy)
+        nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy,
+        climb=problem.climb,
+        shortest=(reachable_from(problem) if status is ClimbStatus.UNREACHABLE else ''))
     return ClimbSolution(
-        t=uniform_grid(problem.horizon, u.shape[1] - 1), h=u[0], gamma=u[1], V=u[2], x=u[3],
+        t=uniform_grid(problem.horizon, u.shape[1] - 1), h=u[0], gamma=gamma, V=u[2], x=u[3],
         converged=status is ClimbStatus.CONVERGED, status=status, message=message,
         iterations=iterations, residual=residual, update=update,
         residual_history=history, solve_time_s=time.perf_counter() - started,
         scheme=scheme, warm_start=plan.warm,
         coarse_iterations=before + plan.coarse_iterations,
         highest_reachable=None if bound is None else bound[0], contraction=float(contraction[0]),
+        climb=problem.climb,
+        other_climb_gamma0=plan.other_climb_gamma0 if status is ClimbStatus.CONVERGED else None,
         error_estimate=(plan.error_estimate if status in (ClimbStatus.CONVERGED,
                                                           ClimbStatus.INACCURATE) else math.nan))

@@ -79,46 +79,77 @@ def euler_trajectory(gamma0, h0, v0, x0, horizon, nodes):
     return u
 
 
-def lowest_root_bracket(height_miss, low=-1.0, high=1.55, samples=52):
-    """Scan gamma(0) upwards; return the first interval where height_miss changes sign.
+def _sampled_fold(height, samples):
+    """Sample height over [-pi/2, pi/2]; return (grid, values, gamma* of the highest, highest).
 
-    Near its highest reachable altitude a climb has two solutions; like the
-    planner, the references take the flatter one (the lower gamma(0)).
+    gamma*: the best sample, refined by bounded Brent between its neighbours.
     """
-    grid = np.linspace(low, high, samples)
-    values = [height_miss(g0) for g0 in grid]
-    for i in range(samples - 1):
-        if np.sign(values[i]) != np.sign(values[i + 1]):
-            return grid[i], grid[i + 1]
-    raise ValueError('target not reachable for any gamma(0) in the scanned range')
+    grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, samples)
+    values = np.array([height(g0) for g0 in grid], dtype=float)
+    values[~np.isfinite(values)] = -np.inf
+    best = int(np.argmax(values))
+    refined = optimize.minimize_scalar(
+        lambda g0: -height(g0), bounds=(grid[max(best - 1, 0)], grid[min(best + 1, samples - 1)]),
+        method='bounded', options={'xatol': 1e-12})
+    if -refined.fun >= values[best]:
+        return grid, values, refined.x, -refined.fun
+    return grid, values, grid[best], values[best]
 
 
-def euler_shooting(target, v0, horizon, nodes, h0=0.0, x0=0.0):
-    """Single shooting on gamma(0) with the Euler recursion and brentq.
+def highest(height, samples=65):
+    """Return (max over gamma(0) in [-pi/2, pi/2] of height, its gamma(0))."""
+    _, _, fold, peak = _sampled_fold(height, samples)
+    return peak, fold
+
+
+def climb_root(height, target, climb='shallow', samples=65):
+    """Return gamma(0) of the climb asked for: a root of height(gamma0) = target.
+
+    With gamma* the gamma(0) of the highest height over [-pi/2, pi/2]
+    (``_sampled_fold``), 'shallow' is the root nearest below gamma*, 'steep'
+    the one nearest above, found by brentq. ValueError when the target is
+    above the highest height or there is no such root.
+    """
+    grid, values, fold, peak = _sampled_fold(height, samples)
+    if not peak >= target:
+        raise ValueError(f'target not reachable: highest {peak} at gamma(0) = {fold}')
+    side = range(samples - 1, -1, -1) if climb == 'shallow' else range(samples)
+    for i in side:
+        if (grid[i] < fold if climb == 'shallow' else grid[i] > fold) and values[i] < target:
+            near = grid[i + 1] if climb == 'shallow' else grid[i - 1]
+            if (near >= fold) if climb == 'shallow' else (near <= fold):
+                near = fold
+            return optimize.brentq(lambda g0: height(g0) - target, min(grid[i], near),
+                                   max(grid[i], near), xtol=1e-15,
+                                   rtol=4 * np.finfo(float).eps, maxiter=200)
+    raise ValueError(f'no {climb} climb: height stays above the target on that side')
+
+
+def continuous_final_state(g0, h0, v0, x0, horizon, rtol=1e-12):
+    """Integrate the ODE from (h0, g0, v0, x0) over the horizon (DOP853); final state."""
+    sol = integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon), [h0, g0, v0, x0],
+                              method='DOP853', rtol=rtol, atol=1e-10)
+    return sol.y[:, -1] if sol.success else np.full(4, -np.inf)
+
+
+def euler_shooting(target, v0, horizon, nodes, h0=0.0, x0=0.0, climb='shallow'):
+    """Single shooting on gamma(0) with the Euler recursion and brentq (``climb_root``).
 
     Returns (gamma0, final_state).
     """
-    def miss(g0):
-        return euler_final_state(g0, h0, v0, x0, horizon, nodes)[0] - target
-    gamma0 = optimize.brentq(miss, *lowest_root_bracket(miss), xtol=1e-15,
-                             rtol=4 * np.finfo(float).eps, maxiter=200)
+    gamma0 = climb_root(lambda g0: euler_final_state(g0, h0, v0, x0, horizon, nodes)[0], target,
+                        climb)
     return gamma0, euler_final_state(gamma0, h0, v0, x0, horizon, nodes)
 
 
-def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0):
-    """Single shooting on the ODE itself (solve_ivp DOP853, rtol 1e-12) and brentq.
+def continuous_shooting(target, v0, horizon, h0=0.0, x0=0.0, climb='shallow'):
+    """Single shooting on the ODE itself (solve_ivp DOP853, rtol 1e-12; ``climb_root``).
 
     Returns (gamma0, final_state).
     """
-    def final(g0):
-        sol = integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon),
-                                  [h0, g0, v0, x0], method='DOP853', rtol=1e-12, atol=1e-10)
-        return sol.y[:, -1]
-
-    def miss(g0):
-        return final(g0)[0] - target
-    gamma0 = optimize.brentq(miss, *lowest_root_bracket(miss, samples=27), xtol=1e-14)
-    return gamma0, final(gamma0)
+    gamma0 = climb_root(lambda g0: continuous_final_state(g0, h0, v0, x0, horizon)[0], target,
+                        climb)
+    return gamma0, continuous_final_state(gamma0, h0, v0, x0, horizon)
 
 
 def continuous_trajectory(target, v0, horizon, h0=0.0, x0=0.0):
@@ -283,12 +314,11 @@ def runge_kutta_highest_reachable(v0, horizon, nodes, h0=0.0, x0=0.0, tableau=RK
     return -best.fun, best.x
 
 
-def runge_kutta_shooting(target, v0, horizon, nodes, tableau, h0=0.0, x0=0.0):
-    """Single shooting on gamma(0) with a Runge-Kutta recursion and brentq; return gamma0."""
-    def miss(g0):
-        return runge_kutta_final_altitude(g0, h0, v0, x0, horizon, nodes, tableau) - target
-    return optimize.brentq(miss, *lowest_root_bracket(miss), xtol=1e-15,
-                           rtol=4 * np.finfo(float).eps, maxiter=200)
+def runge_kutta_shooting(target, v0, horizon, nodes, tableau, h0=0.0, x0=0.0, climb='shallow'):
+    """Single shooting on gamma(0) with a Runge-Kutta recursion (``climb_root``); gamma0."""
+    return climb_root(
+        lambda g0: runge_kutta_final_altitude(g0, h0, v0, x0, horizon, nodes, tableau), target,
+        climb)
 
 
 def trajectory_message(t, h, gamma, v, x):

@@ -160,7 +160,7 @@ def test_unreachable_targets_say_so_with_the_bound(target, speed, scheme, nodes)
 
 
 def test_reachable_failure_reports_the_bound_too():
-    solution = solve_climb(35000.0, 960.0, 40.0, nodes=500, max_iterations=1)
+    solution = solve_climb(35000.0, 960.0, 40.0, nodes=500, max_iterations=2, tolerance=1e-300)
     assert solution.status is ClimbStatus.MAX_ITERATIONS
     assert solution.highest_reachable == pytest.approx(
         references.euler_highest_reachable(960.0, 40.0, 500)[0], abs=1e-3)

@@ -52,17 +52,24 @@ def test_a_step_that_does_not_reduce_the_residual_is_halved(case):
 
 
 def test_stalled_newton_returns_its_last_accepted_iterate():
-    """A slow aircraft on a long horizon: no damped step reduces the residual (to MIN_STEP)."""
+    """A slow aircraft on a long horizon: from the straight line no damped step reduces the
+    residual (to MIN_STEP)."""
     assert MIN_STEP == 2.0 ** -10
+    u = straight_line_guess(6267.3, 300.0, 120.0, 0.0, 0.0, 2000)
+    outcome = run_newton(problem(6267.3, 300.0, 120.0), u, np.zeros(1))
+    assert outcome.status is ClimbStatus.STALLED
+    # Restored: the iterate left in u is the last accepted one, whose residual is reported.
+    assert outcome.history[-1] == pytest.approx(euler_residual(u, 120.0), rel=1e-9)
+    assert outcome.residual == outcome.history[-1]
+
+
+def test_a_target_newton_stalls_on_is_planned():
+    """The solver shoots onto the root where Newton stalls: the stall becomes a plan."""
     solution = solve_climb(6267.3, 300.0, 120.0, nodes=2000)
-    assert solution.status is ClimbStatus.STALLED and not solution.converged
-    assert solution.message.startswith(f'Newton stalled at iteration {solution.iterations}: no '
-                                       'step along the Newton direction reduces the residual')
-    u = np.array([solution.h, solution.gamma, solution.V, solution.x])
-    # Restored: the iterate returned is the last accepted one, whose residual is reported.
-    assert solution.residual == pytest.approx(euler_residual(u, 120.0), rel=1e-9)
-    assert solution.residual == solution.residual_history[-1]
-    assert solution.highest_reachable > 6267.3                 # reachable: it is a stall
+    reference, final = references.euler_shooting(6267.3, 300.0, 120.0, 2000)
+    assert solution.converged, solution.message
+    assert solution.gamma[0] == pytest.approx(reference, abs=1e-10)
+    assert solution.state(-1)['V'] == pytest.approx(final[2], rel=1e-10)
 
 
 def test_an_invalid_iterate_is_diverged_at_its_step():

@@ -99,12 +99,21 @@ def test_nodes_refine_towards_the_continuous_solution():
         assert 1.8 < coarse / fine < 2.2
 
 
-def test_more_iterations_than_allowed_is_reported():
+def test_one_iteration_from_the_march_of_the_root():
+    """The ladder cannot converge in one iteration a grid; the shot onto the root can."""
     solution = solve_climb(*PAPER[:3], nodes=500, max_iterations=1)
+    reference, _ = references.euler_shooting(*PAPER[:3], 500)
+    assert solution.converged and solution.iterations == 1
+    assert solution.gamma[0] == pytest.approx(reference, abs=1e-12)
+
+
+def test_more_iterations_than_allowed_is_reported():
+    # No iterate is within 1e-300 of the discrete solution: Newton runs out of iterations.
+    solution = solve_climb(*PAPER[:3], nodes=500, max_iterations=3, tolerance=1e-300)
     assert not solution.converged
     assert solution.status is ClimbStatus.MAX_ITERATIONS
-    assert solution.iterations == 1
-    assert solution.message.startswith('not converged after 1 Newton iteration ')
+    assert solution.iterations == 3
+    assert solution.message.startswith('not converged after 3 Newton iterations ')
 
 
 @pytest.mark.parametrize('kwargs, rule', [
