@@ -10,7 +10,8 @@ import importlib
 #: Public name -> the module that defines it.
 _EXPORTS = {'AircraftParameters': 'model', 'PAPER_AIRCRAFT': 'model',
             'ClimbSolution': 'result', 'ClimbStatus': 'result', 'MAX_NODES': 'inputs',
-            'solve_climb': 'solver'}
+            'solve_climb': 'solver', 'reachable_band': 'reach', 'shortest_horizon': 'reach',
+            'envelope': 'reach'}
 
 __all__ = sorted(_EXPORTS)
 

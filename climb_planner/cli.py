@@ -217,9 +217,10 @@ def describe(summary_):
         return '\n'.join(lines)
     initial, final = summary_['initial'], summary_['final']
     other = summary_['other_climb_gamma0']
-    lines.append(f"gamma(0) = {initial['gamma']:.10f} rad, the {summary_['climb']} climb ("
-                 + (f"the other starts at gamma(0) = {other:.10f} rad)" if other is not None
-                    else 'no other climb to this target)'))
+    elsewhere = ('no other climb to this target' if other is None else
+                 f'the other starts at gamma(0) = {other:.10f} rad')
+    lines.append(f"gamma(0) = {initial['gamma']:.10f} rad, the {summary_['climb']} climb "
+                 f'({elsewhere})')
     lines.append(f"t_f = {summary_['horizon']:g} s: h = {final['h']:.3f} ft, "
                  f"gamma = {final['gamma']:.10f} rad, V = {final['V']:.6f} ft/s, "
                  f"x = {final['x']:.6f} ft")

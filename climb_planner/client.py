@@ -44,10 +44,16 @@ class CallError(RuntimeError):
 
 
 def plan_request(inputs):
-    """Return a SetParametersAtomically request carrying ``inputs`` (name -> int, float, str)."""
+    """Return a SetParametersAtomically request carrying ``inputs``.
+
+    Values: int, float, str, or a list of floats (a double array).
+    """
     request = SetParametersAtomically.Request()
     for name, value in inputs.items():
-        if isinstance(value, str):
+        if isinstance(value, (list, tuple)):
+            parameter_value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                             double_array_value=[float(v) for v in value])
+        elif isinstance(value, str):
             parameter_value = ParameterValue(type=ParameterType.PARAMETER_STRING,
                                              string_value=value)
         elif isinstance(value, int):

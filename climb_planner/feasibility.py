@@ -76,7 +76,7 @@ def answer_reach(parameters, defaults, aircraft):
 
 
 def parse_reach(reason):
-    """Return {'band': {...}, 'shortest': {...}} (floats) of a ~/reach reason; parts absent if not given."""
+    """Return {'band': {...}, 'shortest': {...}} (floats) of a ~/reach reason (parts given)."""
     answer = {}
     for part in reason.split('; '):
         words = part.split()

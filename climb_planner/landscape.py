@@ -6,9 +6,10 @@ its final altitude is a function ``H(gamma0)``: a forward march of the scheme
 one call (arrays of starts, steps and step counts; no Python per climb):
 
 - the *fold*, the highest H over gamma(0) in [-pi/2, pi/2] (``lowest``: the
-  lowest): the best of SAMPLE_COUNT samples, spaced pi / 32 (0.098 rad), then
-  the zero of dH/dgamma0 (the tangent march) between its neighbours by regula
-  falsi (Illinois). A maximum narrower than the spacing can be missed;
+  lowest): every local maximum of SAMPLE_COUNT samples, spaced pi / 32 (0.098
+  rad), refined to the zero of dH/dgamma0 (the tangent march) between its
+  neighbours by regula falsi (Illinois), and the best of them. A peak and a
+  valley both narrower than the spacing can be missed;
 - the *roots* of H = target nearest below (the shallow climb) and above (the
   steep climb) the fold: bracketed by the samples, found by Newton's method on
   the tangent march kept inside the bracket (bisection when a step leaves it).
@@ -16,10 +17,10 @@ one call (arrays of starts, steps and step counts; no Python per climb):
 A march that stops being valid (V <= 0) counts as H = -inf.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import math
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -48,13 +49,33 @@ _pool_lock = threading.Lock()
 
 @kernel
 def _fold(scheme, h0, v0, x0, d, nodes, constants, values, sign, no_path, tangent):
-    """Return (gamma0, H, rate) where sign H is largest, from the samples ``values`` of H."""
-    best = -1
+    """Return (gamma0, H, rate) where sign H is largest, from the samples ``values`` of H.
+
+    Every local maximum of the samples (of sign H) is refined (``_peak``): a
+    narrow peak between two samples (a climb that loops) shows as one at a
+    neighbouring sample, and may top the best sample once refined.
+    """
+    gamma0, value, rate = math.nan, -math.inf, math.nan
     for j in range(SAMPLE_COUNT):
-        if math.isfinite(values[j]) and (best < 0 or sign * values[j] > sign * values[best]):
-            best = j
-    if best < 0:
-        return math.nan, -math.inf, math.nan
+        here = sign * values[j]
+        if not math.isfinite(here):
+            continue
+        if j > 0 and sign * values[j - 1] > here or (j < SAMPLE_COUNT - 1
+                                                    and sign * values[j + 1] > here):
+            continue
+        g, h, r = _peak(scheme, h0, v0, x0, d, nodes, constants, j, sign, no_path, tangent)
+        if math.isfinite(h) and (not math.isfinite(value) or sign * h > sign * value):
+            gamma0, value, rate = g, h, r
+    return gamma0, value, rate
+
+
+@kernel
+def _peak(scheme, h0, v0, x0, d, nodes, constants, best, sign, no_path, tangent):
+    """Refine the local maximum of sign H at sample ``best``: (gamma0, H, rate).
+
+    The zero of the slope between the sample's neighbours (regula falsi,
+    Illinois); without a change of the slope's sign there, the best point seen.
+    """
     low, high = max(best - 1, 0), min(best + 1, SAMPLE_COUNT - 1)
     a = -0.5 * math.pi + low * SAMPLE_SPACING
     c = -0.5 * math.pi + best * SAMPLE_SPACING
@@ -172,12 +193,13 @@ _INPUTS = 10
 
 @kernel
 def _run(mode, scheme, inputs, constants, lowest, path, out):
-    """For every climb p (a row of ``inputs``): SURVEY: ``out[p]`` by SURVEY_FIELDS (nan
-    where not asked for or none); ROOTS: ``out[p, 0]`` the root of H = target in [low,
-    high] from gamma0 (``_root``); FINALS: ``out[p, :3]`` the march from gamma0, its
-    states into ``path`` when it has nodes + 1 columns.
+    """Run the searches of ``mode`` for every climb p (a row of ``inputs``).
 
-    The one kernel of every search: each kernel that calls ``march`` compiles it again.
+    SURVEY: ``out[p]`` by SURVEY_FIELDS (nan where not asked for or none);
+    ROOTS: ``out[p, 0]`` the root of H = target in [low, high] from gamma0
+    (``_root``); FINALS: ``out[p, :3]`` the march from gamma0, its states into
+    ``path`` when it has nodes + 1 columns. The one kernel of every search:
+    each kernel that calls ``march`` compiles it again.
     """
     values = np.empty(SAMPLE_COUNT)
     no_path = np.empty((4, 0))

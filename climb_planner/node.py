@@ -369,7 +369,7 @@ class ClimbPlannerNode(Node):
         return self._question(request, response, answer)
 
     def _question(self, request, response, answer):
-        """Answer a feasibility request with ``answer(settings)``; refuse bad input as ~/plan does."""
+        """Answer a feasibility request with ``answer(settings)``; refuse bad input as ~/plan."""
         try:
             with self._work():
                 try:

@@ -252,9 +252,9 @@ def _grid(name, values):
     array = np.atleast_1d(np.asarray(values, dtype=float))
     if array.ndim != 1 or array.shape[0] == 0:
         raise ValueError(f'{name} must be a non-empty 1-D sequence, got shape {array.shape}')
+    rule = {'speeds': 'initial_speed', 'horizons': 'horizon'}.get(name, 'target_altitude')
     for value in array:
-        check_input({'speeds': 'initial_speed', 'horizons': 'horizon'}.get(name, 'target_altitude'),
-                    value)
+        check_input(rule, value)
     return array
 
 

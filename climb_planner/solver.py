@@ -21,9 +21,10 @@ from . import accuracy as accuracy_module, climbs
 from .guess import (companion_nodes, GUESS_POINTS, ladder, resample, warm_start,
                     WARM_START_RESIDUAL)
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
+from .landscape import ROOT_TOLERANCE
 from .model import AircraftParameters, PAPER_AIRCRAFT
-from .reach import reachable_from
 from .newton import Outcome, relative_residual, run_newton
+from .reach import reachable_from
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
 from .schemes import EULER, SCHEMES, STEP_NAMES, uniform_grid
 
@@ -66,7 +67,9 @@ def _land(problem, nodes, u, outcome, exact, contraction):
     against the exact survey ``exact``); otherwise the root asked for is found
     on the grid (near the exact one, or by a survey of the grid, which also
     gives ``bound``: (highest reachable h(t_f) [ft], its gamma(0) [rad])) and
-    Newton starts again from its march. ``outcome`` None: Newton did not run.
+    Newton starts again from its march (shooting). When that Newton cannot
+    converge and the march's residual meets residual_tolerance, the march is
+    the plan. ``outcome`` None: Newton did not run.
     """
     if (outcome is not None and outcome.status is ClimbStatus.CONVERGED
             and climbs.is_climb(climbs.wrapped(u[1, 0]), exact, problem.climb)):
@@ -83,7 +86,18 @@ def _land(problem, nodes, u, outcome, exact, contraction):
             return u, Outcome(status, outcome.iterations if outcome else 0, math.inf, math.inf,
                               outcome.history if outcome else (), -1), bound
     u = climbs.shoot(problem, nodes, root)
-    return u, run_newton(problem, u, contraction), bound
+    shot = u.copy()
+    outcome = run_newton(problem, u, contraction)
+    if outcome.status in (ClimbStatus.MAX_ITERATIONS, ClimbStatus.STALLED):
+        # The sweep's arithmetic cannot improve the shot (its pivots d V cos(gamma) are
+        # ill-conditioned where gamma passes pi/2): the march is the plan when its residual
+        # meets residual_tolerance and its gamma(0), the root to ROOT_TOLERANCE, tolerance.
+        residual = relative_residual(problem, shot)
+        update = ROOT_TOLERANCE / (1.0 + float(np.max(np.abs(shot[1]))))
+        if residual <= problem.residual_tolerance and update <= problem.tolerance:
+            return shot, Outcome(ClimbStatus.CONVERGED, outcome.iterations, residual, update,
+                                 (residual,), -1), bound
+    return u, outcome, bound
 
 
 def _plan(problem, nodes, initial_guess, solved, contraction, exact):

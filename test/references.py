@@ -79,21 +79,32 @@ def euler_trajectory(gamma0, h0, v0, x0, horizon, nodes):
     return u
 
 
-def _sampled_fold(height, samples):
-    """Sample height over [-pi/2, pi/2]; return (grid, values, gamma* of the highest, highest).
+def _sampled_fold(height, samples, sign=1.0, values=None):
+    """Sample height over [-pi/2, pi/2]; return (grid, values, gamma*, sign-best height).
 
-    gamma*: the best sample, refined by bounded Brent between its neighbours.
+    gamma*: where sign * height is largest: every local maximum of the samples
+    refined by bounded Brent between its neighbours (a narrow peak between
+    two samples shows as one at a neighbour), and the best of them.
+    ``values``: the samples, when known.
     """
     grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, samples)
-    values = np.array([height(g0) for g0 in grid], dtype=float)
-    values[~np.isfinite(values)] = -np.inf
-    best = int(np.argmax(values))
-    refined = optimize.minimize_scalar(
-        lambda g0: -height(g0), bounds=(grid[max(best - 1, 0)], grid[min(best + 1, samples - 1)]),
-        method='bounded', options={'xatol': 1e-12})
-    if -refined.fun >= values[best]:
-        return grid, values, refined.x, -refined.fun
-    return grid, values, grid[best], values[best]
+    if values is None:
+        values = np.array([height(g0) for g0 in grid], dtype=float)
+        values[~np.isfinite(values)] = -np.inf
+    scores = np.where(np.isfinite(values), sign * values, -np.inf)
+    best_gamma0, best_score = None, -np.inf
+    for j in range(samples):
+        left, right = scores[max(j - 1, 0)], scores[min(j + 1, samples - 1)]
+        if not np.isfinite(scores[j]) or left > scores[j] or right > scores[j]:
+            continue
+        refined = optimize.minimize_scalar(
+            lambda g0: -sign * height(g0),
+            bounds=(grid[max(j - 1, 0)], grid[min(j + 1, samples - 1)]), method='bounded',
+            options={'xatol': 1e-12})
+        for gamma0, score in ((refined.x, -refined.fun), (grid[j], scores[j])):
+            if score > best_score:
+                best_gamma0, best_score = gamma0, score
+    return grid, values, best_gamma0, sign * best_score
 
 
 def highest(height, samples=65):
@@ -102,15 +113,16 @@ def highest(height, samples=65):
     return peak, fold
 
 
-def climb_root(height, target, climb='shallow', samples=65):
+def climb_root(height, target, climb='shallow', samples=65, sampled=None):
     """Return gamma(0) of the climb asked for: a root of height(gamma0) = target.
 
     With gamma* the gamma(0) of the highest height over [-pi/2, pi/2]
-    (``_sampled_fold``), 'shallow' is the root nearest below gamma*, 'steep'
-    the one nearest above, found by brentq. ValueError when the target is
-    above the highest height or there is no such root.
+    (``_sampled_fold``, or ``sampled``: its result), 'shallow' is the root
+    nearest below gamma*, 'steep' the one nearest above, found by brentq.
+    ValueError when the target is above the highest height or there is no
+    such root.
     """
-    grid, values, fold, peak = _sampled_fold(height, samples)
+    grid, values, fold, peak = sampled or _sampled_fold(height, samples)
     if not peak >= target:
         raise ValueError(f'target not reachable: highest {peak} at gamma(0) = {fold}')
     side = range(samples - 1, -1, -1) if climb == 'shallow' else range(samples)
@@ -130,6 +142,27 @@ def continuous_final_state(g0, h0, v0, x0, horizon, rtol=1e-12):
     sol = integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon), [h0, g0, v0, x0],
                               method='DOP853', rtol=rtol, atol=1e-10)
     return sol.y[:, -1] if sol.success else np.full(4, -np.inf)
+
+
+def exact_climbs(target, v0, horizon, h0=0.0, x0=0.0, samples=65):
+    """Return the exact climb's landscape for a target, from one sampling (DOP853, rtol 1e-12).
+
+    Returns a dict: 'highest' and 'fold' (its gamma(0)), 'lowest' and
+    'lowest_gamma0', and the 'shallow' and 'steep' roots (``climb_root``'s
+    definitions; None when there is none).
+    """
+    def height(g0):
+        return continuous_final_state(g0, h0, v0, x0, horizon)[0]
+    sampled = _sampled_fold(height, samples)
+    _, values, fold, peak = sampled
+    _, _, low_gamma0, low = _sampled_fold(height, samples, sign=-1.0, values=values)
+    result = {'highest': peak, 'fold': fold, 'lowest': low, 'lowest_gamma0': low_gamma0}
+    for climb in ('shallow', 'steep'):
+        try:
+            result[climb] = climb_root(height, target, climb, samples, sampled)
+        except ValueError:
+            result[climb] = None
+    return result
 
 
 def euler_shooting(target, v0, horizon, nodes, h0=0.0, x0=0.0, climb='shallow'):

@@ -44,7 +44,7 @@ def _good_value(name):
     kind = REQUEST_FIELDS[name]
     if kind == 'string':
         return st.builds(lambda v: ParameterValue(type=T.PARAMETER_STRING, string_value=v),
-                         st.sampled_from(['euler', 'rk4', 'rk45', '']))
+                         st.sampled_from(['euler', 'rk4', 'rk45', '', 'shallow', 'steep']))
     ranges = {
         'target_altitude': st.floats(-5000.0, 45000.0),
         'initial_speed': st.floats(-10.0, 1500.0),
@@ -101,6 +101,10 @@ def plan_requests(draw):
     return draw(st.permutations(parameters))
 
 
+#: The values each string field accepts.
+STRING_CHOICES = {'scheme': ('euler', 'rk4', 'rk8'), 'climb': ('shallow', 'steep')}
+
+
 def request_problems(parameters):
     """Return the field names (or reprs of unknown names) a request breaks, in order."""
     problems, seen = [], set()
@@ -116,7 +120,7 @@ def request_problems(parameters):
         seen.add(name)
         kind = REQUEST_FIELDS[name]
         if kind == 'string':
-            ok = value.type == T.PARAMETER_STRING and value.string_value in ('euler', 'rk4', 'rk8')
+            ok = value.type == T.PARAMETER_STRING and value.string_value in STRING_CHOICES[name]
         elif kind == 'integer':
             v = value.integer_value
             ok = value.type == T.PARAMETER_INTEGER and (

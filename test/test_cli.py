@@ -76,7 +76,8 @@ def test_solve_writes_csv_and_plot(tmp_path):
 
 
 def test_not_converged_exits_1():
-    done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '1', '--json')
+    done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '2', '--tolerance',
+               '1e-300', '--json')
     assert done.returncode == 1
     assert json.loads(done.stdout)['status'] == 'max_iterations'
 
@@ -237,17 +238,19 @@ def test_version_usage_and_help_tell_the_truth():
         assert 'required: --target-altitude TARGET_ALTITUDE' in text
 
 
-def test_one_iteration_is_singular():
-    done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '1')
+def test_too_few_iterations_are_reported():
+    done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '1', '--tolerance',
+               '1e-300')
     assert done.returncode == 1 and 'after 1 Newton iteration (' in done.stdout
 
 
 @pytest.mark.parametrize('args', [
     [*PAPER_ARGS, '--nodes', '2000'],
     ['--target-altitude', '40000', '--initial-speed', '960', '--horizon', '40', '--nodes', '2000'],
-    [*PAPER_ARGS, '--nodes', '500', '--max-iterations', '1'],
+    [*PAPER_ARGS, '--nodes', '500', '--max-iterations', '1', '--tolerance', '1e-300'],
     [*PAPER_ARGS, '--horizon', '-3'],
-], ids=['converged', 'unreachable', 'max_iterations', 'invalid'])
+    [*PAPER_ARGS, '--climb', 'steep'],
+], ids=['converged', 'unreachable', 'max_iterations', 'invalid', 'steep'])
 def test_call_and_solve_tell_the_same_truth(args, shared_node):
     """The same exit status, text, errors and JSON (every number to the last digit)."""
     def masked(text):

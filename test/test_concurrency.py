@@ -67,6 +67,49 @@ def test_parameter_services_answer_while_a_plan_runs(held_planner):
     assert client.wait(plan).result.successful
 
 
+def test_a_map_holds_up_neither_plans_nor_parameters(ros, monkeypatch):
+    """~/envelope runs in a group of its own.
+
+    While a map is held, ~/plan and the parameter services answer.
+    """
+    from climb_planner import feasibility
+    from rcl_interfaces.srv import SetParametersAtomically
+    started, release = threading.Event(), threading.Event()
+    compute = feasibility.envelope
+
+    def held_envelope(*args, **kwargs):
+        started.set()
+        assert release.wait(120), 'the test never released the map'
+        return compute(*args, **kwargs)
+
+    monkeypatch.setattr(feasibility, 'envelope', held_envelope)
+    planner = node_module.ClimbPlannerNode(namespace='/mapping')
+    planner.make_ready()
+    stop = threading.Event()
+    server = threading.Thread(target=lambda: node_module.serve(planner, stop))
+    server.start()
+    client = PlannerClient(planner='/mapping/climb_planner')
+    try:
+        client.wait_for_planner()
+        maps = client.node.create_client(SetParametersAtomically, '/mapping/climb_planner/'
+                                         'envelope', qos_profile=node_module.REQUESTS)
+        assert maps.wait_for_service(timeout_sec=30)
+        mapping = maps.call_async(plan_request({'speeds': [900.0], 'horizons': [40.0]}))
+        assert client.spin_until(started.is_set, timeout=60)
+        assert client.plan(PAPER).successful
+        answer = client.parameters.get_parameters(['nodes'])
+        assert client.spin_until(answer.done, timeout=60)
+        assert not mapping.done()                       # the map is still held
+        release.set()
+        assert client.wait(mapping).result.successful
+    finally:
+        release.set()
+        client.close()
+        stop.set()
+        server.join()
+        planner.destroy_node()
+
+
 def test_a_burst_of_requests_is_queued_and_answered_in_order(held_planner):
     """60 plans in flight at once (the ROS default request queue keeps 10)."""
     client, _, started, release = held_planner

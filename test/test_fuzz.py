@@ -36,7 +36,8 @@ def test_request_parsing_never_fails_silently(parameters):
     'accuracy': st.one_of(st.sampled_from([0.0, 1e-3, 1e-5, 1e-9, 1.0, -1e-6]), NUMBERS),
     'tolerance': NUMBERS, 'residual_tolerance': NUMBERS,
     'max_iterations': st.one_of(st.integers(-2, 30), NUMBERS),
-    'scheme': st.one_of(st.sampled_from(['euler', 'rk4', 'rk8']), NUMBERS)}))
+    'scheme': st.one_of(st.sampled_from(['euler', 'rk4', 'rk8']), NUMBERS),
+    'climb': st.one_of(st.sampled_from(['shallow', 'steep', 'level']), NUMBERS)}))
 def test_solve_climb_returns_or_raises_value_error(kwargs):
     arguments = {'target_altitude': 30000.0, 'initial_speed': 900.0, 'horizon': 40.0,
                  'nodes': 200}

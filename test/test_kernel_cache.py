@@ -23,12 +23,12 @@ needs_numba = pytest.mark.skipif(_jit.numba is None or _jit.numba.config.DISABLE
 NO_COMPILE_AFTER_PRECOMPILE = """
 import dataclasses, json
 import numpy as np
-from climb_planner import cdr, model, newton, poses, precompile, schemes, sweep
-from climb_planner import PAPER_AIRCRAFT, solve_climb
+from climb_planner import cdr, landscape, model, newton, poses, precompile, schemes, sweep
+from climb_planner import envelope, PAPER_AIRCRAFT, reachable_band, shortest_horizon, solve_climb
 
 def signatures():
     return {f'{m.__name__}.{n}': len(k.signatures)
-            for m in (cdr, model, newton, poses, schemes, sweep)
+            for m in (cdr, landscape, model, newton, poses, schemes, sweep)
             for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
 
 precompile.precompile()
@@ -49,6 +49,13 @@ for scheme in ('euler', 'rk4', 'rk8'):
     solve_climb(37630.0, 960.0, 40.0, scheme=scheme)                          # near the bound
     solve_climb(35000.0, 960.0, 40.0, accuracy=1e-5, scheme=scheme)          # chosen steps
     solve_climb(5647.4, 1300.0, 600.0, nodes=2000, scheme=scheme)           # ladder restart
+    solve_climb(35000.0, 960.0, 40.0, nodes=500, scheme=scheme, climb='steep')  # shooting
+    solve_climb(7390.0, 818.0, 177.0, initial_altitude=12068.0, scheme=scheme, climb='steep')
+# The feasibility answers: a band, shortest horizons (a climb, a descent), maps.
+reachable_band(960.0, 40.0, initial_altitude=1000.0, aircraft=heavy)
+shortest_horizon(35000.0, 960.0)
+shortest_horizon(2000.0, 800.0, initial_altitude=20000.0, accuracy=1e-9)
+envelope(np.linspace(400.0, 1300.0, 30), np.linspace(10.0, 120.0, 30), altitudes=[20000.0])
 # ~/path as the node writes it: decimated and full, frame_ids of every alignment, any stamp.
 plan = solve_climb(35000.0, 960.0, 40.0, nodes=1000)
 for max_poses in (2, 500, 1001, 1000001):
@@ -69,7 +76,7 @@ def test_every_request_finds_its_kernels_compiled():
     compiled = {name for name, count in result['before'].items() if count}
     assert {'climb_planner.' + name for name in (
         'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
-        'schemes.march_rk4', 'newton._residual_rk8', 'schemes.march_rk8', 'schemes.prolong_rk8',
+        'landscape._run', 'newton._residual_rk8', 'schemes.prolong_rk8',
         'sweep.back_substitute', 'poses._fill_poses', 'cdr._path_message')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache).
     assert all(count <= 1 for count in result['before'].values()), result['before']
@@ -77,8 +84,9 @@ def test_every_request_finds_its_kernels_compiled():
 
 @needs_numba
 def test_every_kernel_releases_the_gil():
-    from climb_planner import cdr, model, newton, poses, schemes, sweep
-    kernels = [k for m in (cdr, model, newton, poses, schemes, sweep) for k in vars(m).values()
+    from climb_planner import cdr, landscape, model, newton, poses, schemes, sweep
+    kernels = [k for m in (cdr, landscape, model, newton, poses, schemes, sweep)
+               for k in vars(m).values()
                if hasattr(k, 'targetoptions')]
     assert len(kernels) >= 15
     assert all(k.targetoptions.get('nogil') for k in kernels)

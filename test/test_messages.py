@@ -359,15 +359,16 @@ def test_the_bytes_self_check_passes_here_and_catches_a_wrong_layout(monkeypatch
     assert messages.cdr_mismatches() == ['~/trajectory']
 
 
-@pytest.mark.parametrize('target, extra', [(40000.0, {}), (35000.0, {'max_iterations': 1}),
-                                           (35000.0, {'nodes': 2, 'max_iterations': 1})])
+@pytest.mark.parametrize('target, extra', [
+    (40000.0, {}), (35000.0, {'max_iterations': 1, 'tolerance': 1e-300}),
+    (35000.0, {'nodes': 2, 'max_iterations': 1, 'tolerance': 1e-300, 'climb': 'steep'})])
 def test_a_failed_plan_reason_carries_every_field_exactly(target, extra):
     failed = solve_climb(target, 960.0, 40.0, **{'nodes': 500, **extra})
     assert not failed.converged
     status, message, fields = messages.parse_failure(messages.failure_reason(failed))
     assert (status, message) == (failed.status.value, failed.message)
     assert fields == {'iterations': failed.iterations, 'nodes': failed.nodes,
-                      'scheme': failed.scheme, 'horizon': 40.0,
+                      'scheme': failed.scheme, 'climb': failed.climb, 'horizon': 40.0,
                       'solve_time_s': failed.solve_time_s,
                       'highest_reachable': failed.highest_reachable,
                       **{name: pytest.approx(getattr(failed, name), nan_ok=True)

@@ -52,8 +52,10 @@ def test_a_step_that_does_not_reduce_the_residual_is_halved(case):
 
 
 def test_stalled_newton_returns_its_last_accepted_iterate():
-    """A slow aircraft on a long horizon: from the straight line no damped step reduces the
-    residual (to MIN_STEP)."""
+    """A slow aircraft on a long horizon: from the straight line no damped step helps.
+
+    None down to MIN_STEP reduces the residual.
+    """
     assert MIN_STEP == 2.0 ** -10
     u = straight_line_guess(6267.3, 300.0, 120.0, 0.0, 0.0, 2000)
     outcome = run_newton(problem(6267.3, 300.0, 120.0), u, np.zeros(1))

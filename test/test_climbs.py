@@ -1,0 +1,191 @@
+"""Every reachable target planned, on the climb asked for; the band, shortest horizon, envelope.
+
+The references are the exact climb's (``references.exact_climbs``: DOP853
+shooting on gamma(0), sampled twice as finely as the planner samples) and, for
+the plan's own grid, shooting with the scheme's recursion written again.
+"""
+
+import math
+
+from climb_planner import (ClimbStatus, envelope, reachable_band, shortest_horizon,
+                           solve_climb)
+import numpy as np
+import pytest
+import references
+
+#: (scheme, keywords): the default Euler plan and the accuracy modes.
+PLANS = [('euler', {}), ('rk4', {'accuracy': 1e-8}), ('rk8', {'accuracy': 1e-8})]
+
+
+def held_out(seed, count, speeds, horizons, altitudes):
+    """Random (target, V0, t_f, h0, exact landscape) with the target inside the band."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    while len(cases) < count:
+        v0, tf, h0 = rng.uniform(*speeds), rng.uniform(*horizons), rng.uniform(*altitudes)
+        landscape = references.exact_climbs(h0, v0, tf, h0)
+        low = max(landscape['lowest'], h0 - 20000.0)
+        target = rng.uniform(low, landscape['highest'])
+        cases.append((target, v0, tf, h0, references.exact_climbs(target, v0, tf, h0)))
+    return cases
+
+
+def gamma_bound(solution):
+    """Return how far gamma(0) may be from the exact climb's [rad]: the plan's error estimate."""
+    return 3.0 * solution.error_estimate * (1.0 + np.max(np.abs(solution.gamma))) + 1e-9
+
+
+def check_plan(solution, exact, climb):
+    """Check a plan is the exact climb asked for, to its error estimate; gamma(0) in (-pi, pi]."""
+    assert -math.pi < solution.gamma[0] <= math.pi
+    wanted, other = exact[climb], exact['steep' if climb == 'shallow' else 'shallow']
+    if wanted is None:
+        # No such climb in [-pi/2, pi/2] for the exact ODE: the plan says so, or finds the
+        # climb its own grid has (within its error of the exact landscape's edge).
+        assert solution.status in (ClimbStatus.NO_SUCH_CLIMB, ClimbStatus.CONVERGED), \
+            solution.message
+        return
+    assert solution.converged, solution.message
+    assert solution.climb == climb
+    assert abs(solution.gamma[0] - wanted) <= gamma_bound(solution), (solution.gamma[0], exact)
+    assert (solution.other_climb_gamma0 is None) == (other is None)
+    if other is not None:
+        assert abs(solution.other_climb_gamma0 - other) <= gamma_bound(solution)
+
+
+@pytest.mark.parametrize('scheme, keywords', PLANS, ids=[scheme for scheme, _ in PLANS])
+def test_every_reachable_target_of_the_operating_space_converges(scheme, keywords):
+    cases = held_out(22, 8, (400.0, 1300.0), (10.0, 150.0), (0.0, 30000.0))
+    for target, v0, tf, h0, exact in cases:
+        for climb in ('shallow', 'steep'):
+            solution = solve_climb(target, v0, tf, initial_altitude=h0, scheme=scheme,
+                                   climb=climb, **keywords)
+            check_plan(solution, exact, climb)
+
+
+@pytest.mark.parametrize('scheme, keywords', PLANS, ids=[scheme for scheme, _ in PLANS])
+def test_every_reachable_target_of_long_horizons_converges(scheme, keywords):
+    """Fast aircraft on long horizons: h(t_f) has several maxima (the climb loops)."""
+    cases = held_out(2201, 6, (300.0, 1500.0), (5.0, 300.0), (0.0, 40000.0))
+    for target, v0, tf, h0, exact in cases:
+        for climb in ('shallow', 'steep'):
+            solution = solve_climb(target, v0, tf, initial_altitude=h0, scheme=scheme,
+                                   climb=climb, **keywords)
+            check_plan(solution, exact, climb)
+
+
+@pytest.mark.parametrize('case', [(7390.0, 818.0, 177.0, 12068.0), (8906.0, 746.0, 144.0, 0.0),
+                                  (6267.3, 300.0, 120.0, 0.0)], ids=str)
+def test_the_targets_newton_stalled_on_are_planned(case):
+    target, v0, tf, h0 = case
+    exact = references.exact_climbs(target, v0, tf, h0)
+    for scheme, keywords in PLANS:
+        for climb in ('shallow', 'steep'):
+            check_plan(solve_climb(target, v0, tf, initial_altitude=h0, scheme=scheme,
+                                   climb=climb, **keywords), exact, climb)
+
+
+def test_shallow_and_steep_on_the_plans_own_grid():
+    """Shallow and steep are the roots of the plan's own recursion either side of its fold.
+
+    The default keeps the paper's answer bit for bit.
+    """
+    shallow = solve_climb(35000.0, 960.0, 40.0)
+    steep = solve_climb(35000.0, 960.0, 40.0, climb='steep')
+    below, _ = references.euler_shooting(35000.0, 960.0, 40.0, 10000)
+    above, _ = references.euler_shooting(35000.0, 960.0, 40.0, 10000, climb='steep')
+    _, fold = references.highest(
+        lambda g0: references.euler_final_state(g0, 0.0, 960.0, 0.0, 40.0, 10000)[0])
+    assert shallow.gamma[0] == 1.1894295038734204       # the paper's case, as ever
+    assert shallow.gamma[0] == pytest.approx(below, abs=1e-12) and below < fold
+    # Within the plan's own distance from the discrete solution (its Newton update).
+    distance = steep.update * (1.0 + np.max(np.abs(steep.gamma))) + 1e-12
+    assert steep.gamma[0] == pytest.approx(above, abs=distance) and above > fold
+    assert shallow.other_climb_gamma0 == pytest.approx(above, abs=1e-8)
+    assert steep.other_climb_gamma0 == pytest.approx(below, abs=1e-8)
+
+
+@pytest.mark.parametrize('scheme, nodes', [('rk4', 64), ('rk8', 8)])
+def test_the_other_climb_on_a_runge_kutta_grid(scheme, nodes):
+    tableau = references.RK4_TABLEAU if scheme == 'rk4' else references.RK8_TABLEAU
+    for climb, other in (('shallow', 'steep'), ('steep', 'shallow')):
+        solution = solve_climb(35000.0, 960.0, 40.0, nodes=nodes, scheme=scheme, climb=climb)
+        mine = references.runge_kutta_shooting(35000.0, 960.0, 40.0, nodes, tableau,
+                                               climb=climb)
+        theirs = references.runge_kutta_shooting(35000.0, 960.0, 40.0, nodes, tableau,
+                                                 climb=other)
+        assert solution.gamma[0] == pytest.approx(mine, abs=1e-11)
+        assert solution.other_climb_gamma0 == pytest.approx(theirs, abs=1e-11)
+
+
+def test_gamma0_is_reported_in_minus_pi_to_pi():
+    """A plan whose Newton lands a turn away reports the same climb in (-pi, pi]."""
+    solution = solve_climb(35000.0, 960.0, 40.0, nodes=2000)
+    shifted = solution.gamma - 4.0 * math.pi
+    guess = type(solution)(**{**solution.__dict__, 'gamma': shifted})
+    again = solve_climb(35000.0, 960.0, 40.0, nodes=2000, initial_guess=guess)
+    assert again.converged and again.warm_start
+    assert again.gamma[0] == pytest.approx(solution.gamma[0], abs=1e-12)
+
+
+def test_an_unreachable_plan_says_from_which_horizon_it_is_reachable():
+    solution = solve_climb(60000.0, 960.0, 40.0)
+    assert solution.status is ClimbStatus.UNREACHABLE
+    soonest = shortest_horizon(60000.0, 960.0)
+    assert f'reachable from t_f >= {soonest.horizon:.6g} s' in solution.message
+    never = solve_climb(400000.0, 960.0, 40.0)
+    assert 'not reachable with t_f <= 600 s' in never.message
+
+
+@pytest.mark.parametrize('v0, tf, h0', [(960.0, 40.0, 0.0), (500.0, 120.0, 15000.0),
+                                        (1300.0, 250.0, 30000.0)])
+def test_the_band_is_the_exact_climbs(v0, tf, h0):
+    band = reachable_band(v0, tf, initial_altitude=h0)
+    exact = references.exact_climbs(h0, v0, tf, h0)
+    for value, truth in ((band.highest, exact['highest']), (band.lowest, exact['lowest'])):
+        assert abs(value - truth) <= 1e-6 * (1.0 + max(abs(h0), abs(truth)))
+    assert band.error <= 1e-6 * (1.0 + abs(band.highest))
+    assert band.gamma0 == pytest.approx(exact['fold'], abs=1e-5)
+
+
+@pytest.mark.parametrize('target, v0, h0', [(35000.0, 960.0, 0.0), (12000.0, 400.0, 5000.0),
+                                            (2000.0, 800.0, 20000.0)])
+def test_the_shortest_horizon_is_the_least(target, v0, h0):
+    soonest = shortest_horizon(target, v0, initial_altitude=h0)
+    at = references.exact_climbs(target, v0, soonest.horizon, h0)
+    reaches = (lambda band: band['highest'] >= target) if target >= h0 else \
+        (lambda band: band['lowest'] <= target)
+    edge = at['highest'] if target >= h0 else at['lowest']
+    assert abs(edge - target) <= 1e-6 * (1.0 + max(abs(h0), abs(target)))
+    delta = 1e-3 * soonest.horizon
+    assert not reaches(references.exact_climbs(target, v0, soonest.horizon - delta, h0))
+    assert reaches(references.exact_climbs(target, v0, soonest.horizon + delta, h0))
+    assert not reaches(references.exact_climbs(target, v0, 0.5 * soonest.horizon, h0))
+
+
+def test_the_envelope_is_the_bands():
+    speeds, horizons = np.linspace(400.0, 1300.0, 7), np.linspace(10.0, 120.0, 6)
+    result = envelope(speeds, horizons, initial_altitude=2000.0, altitudes=[20000.0])
+    assert result.highest.shape == result.gamma0.shape == (7, 6)
+    rng = np.random.default_rng(14)
+    for i, j in zip(rng.integers(0, 7, 4), rng.integers(0, 6, 4)):
+        truth, fold = references.highest(lambda g0: references.continuous_final_state(
+            g0, 2000.0, speeds[i], 0.0, horizons[j])[0])
+        assert abs(result.highest[i, j] - truth) <= 1e-6 * (1.0 + abs(truth))
+        assert result.gamma0[i, j] == pytest.approx(fold, abs=1e-5)
+    for k, speed in enumerate(speeds):
+        assert result.shortest[0, k] == shortest_horizon(
+            20000.0, speed, initial_altitude=2000.0).horizon
+
+
+@pytest.mark.parametrize('call, rule', [
+    (lambda: reachable_band(-1.0, 40.0), 'initial_speed must be > 0'),
+    (lambda: reachable_band(960.0, 40.0, accuracy=0.0), r'accuracy must be in \(0, 1\)'),
+    (lambda: shortest_horizon(math.nan, 960.0), 'target_altitude must be finite'),
+    (lambda: envelope([], [10.0]), 'speeds must be a non-empty'),
+    (lambda: envelope([900.0], [-1.0]), 'horizon must be > 0'),
+    (lambda: solve_climb(35000.0, 960.0, 40.0, climb='level'), 'climb must be one of'),
+])
+def test_bad_input_names_the_field_and_the_rule(call, rule):
+    with pytest.raises(ValueError, match=rule):
+        call()
