@@ -10,6 +10,7 @@
     initial_altitude: 0.0        # h(0) [ft] when a request does not give it
     initial_x: 0.0               # x(0) [ft] when a request does not give it
     scheme: euler                # euler (the paper's), rk4 or rk8
+    climb: shallow               # shallow (the paper's) or steep
     frame_id: map                # header.frame_id of ~/path
     path_max_poses: 500          # most poses in ~/path (decimated evenly, ends kept)
     warm_start: false            # start from the last plan when it is close
