@@ -43,6 +43,8 @@ ACCURACY_ROUNDS = 3
 #: ``rk8``'s steps grow at most this much a round (its pilot's estimate is the
 #: error of 2 steps, far from N^-8: it would ask for many more than needed).
 RK8_GROWTH = 4
+#: Differences between grids this small are rounding (``solver`` checks rk8's premise).
+ROUNDING_DIFFERENCE = 1e-12
 #: Points of the Lagrange interpolation of the plan at the companion's times
 #: when they are not samples of the plan (degree 5: exact to O(d^6)).
 INTERPOLATION_POINTS = 6

@@ -60,8 +60,9 @@ def _fold(scheme, h0, v0, x0, d, nodes, constants, values, sign, no_path, tangen
         here = sign * values[j]
         if not math.isfinite(here):
             continue
-        if j > 0 and sign * values[j - 1] > here or (j < SAMPLE_COUNT - 1
-                                                    and sign * values[j + 1] > here):
+        higher_left = j > 0 and sign * values[j - 1] > here
+        higher_right = j < SAMPLE_COUNT - 1 and sign * values[j + 1] > here
+        if higher_left or higher_right:
             continue
         g, h, r = _peak(scheme, h0, v0, x0, d, nodes, constants, j, sign, no_path, tangent)
         if math.isfinite(h) and (not math.isfinite(value) or sign * h > sign * value):

@@ -33,7 +33,7 @@ _SOLVER_SETTINGS = {
     'initial_x': ('x(0) [ft] when a request does not give it; finite', {}),
     'scheme': ("time stepping: 'euler' (the paper's, first order), 'rk4' (fourth order; "
                "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", {}),
-    'climb': ("which of the two climbs to a target below the highest reachable altitude: "
+    'climb': ('which of the two climbs to a target below the highest reachable altitude: '
               "'shallow' (gamma(0) below that of the highest, the paper's) or 'steep' "
               '(above it)', {}),
 }

@@ -26,7 +26,7 @@ from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
-from .schemes import EULER, SCHEMES, STEP_NAMES, uniform_grid
+from .schemes import EULER, RK8, SCHEMES, STEP_NAMES, uniform_grid
 
 
 class _Plan(NamedTuple):
@@ -130,8 +130,37 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
         if landed.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
     estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update)
+    if problem.scheme == RK8 and companion is not None:
+        estimate, extra = _checked_bound(problem, companion, estimate, outcome.update, exact,
+                                         contraction)
+        coarse_iterations += extra
     other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact, companion)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate, other)
+
+
+def _checked_bound(problem, companion, bound, update, exact, contraction):
+    """Check the premise of ``rk8``'s bound on a third grid; return (bound or nan, iterations).
+
+    The bound |u_N - u_{N/2}| holds when doubling the steps at least halves the
+    error; the grid of N/4 steps checks that the differences do halve:
+    |u_N - u_{N/2}| <= |u_{N/2} - u_{N/4}| / 2 (or both are rounding). nan when
+    they do not, or N/4 has no steps or does not converge.
+    """
+    coarse_nodes, coarse = companion
+    third = coarse_nodes // 2
+    if third < 1:
+        return math.nan, 0
+    u = resample(coarse, third, GUESS_POINTS[RK8])
+    first = run_newton(problem, u, contraction)
+    u, outcome, _ = _land(problem, third, u, first, exact, contraction)
+    iterations = first.iterations + (outcome.iterations if outcome is not first else 0)
+    if outcome.status is not ClimbStatus.CONVERGED:
+        return math.nan, iterations
+    coarser = accuracy_module.error_estimate(coarse, (third, u), RK8, 0.0)
+    finer = bound - update
+    if finer <= 0.5 * coarser or finer <= accuracy_module.ROUNDING_DIFFERENCE:
+        return bound, iterations
+    return math.nan, iterations
 
 
 def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
@@ -148,8 +177,9 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
     for _ in range(accuracy_module.ACCURACY_ROUNDS):
         if plan.outcome.status is not ClimbStatus.CONVERGED or plan.error_estimate <= accuracy:
             break
-        # Without a companion (its grid too coarse for the climb): twice the steps.
-        needed = (2 * nodes if plan.companion is None else
+        # Without a companion or an estimate (a grid too coarse for the climb, rk8's bound
+        # unchecked): twice the steps.
+        needed = (2 * nodes if plan.companion is None or math.isnan(plan.error_estimate) else
                   accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate,
                                             problem.scheme))
         if needed > MAX_NODES:

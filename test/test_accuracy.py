@@ -5,6 +5,7 @@ import math
 from climb_planner import accuracy, ClimbStatus, guess, MAX_NODES, solve_climb
 from climb_planner.accuracy import PILOT_NODES
 from climb_planner.schemes import SCHEMES
+import numpy as np
 import pytest
 import references
 
@@ -123,3 +124,34 @@ def test_an_accuracy_not_met_in_its_rounds_is_reported_inaccurate(monkeypatch):
     assert solution.error_estimate > 1e-5
     assert solution.message == (f'converged on {solution.nodes} steps, but the error estimate '
                                 f'{solution.error_estimate:.3g} does not meet accuracy 1e-05')
+
+
+def test_rk8_bound_is_checked_on_a_third_grid():
+    """On 4 steps of 61 s the third grid (1 step) cannot confirm the differences halve.
+
+    No bound is claimed; accuracy mode refines until one is, and meets it.
+    """
+    target, v0, tf, h0 = 21613.02244168568, 1266.0035084944561, 243.34253297226564, 20613.0224
+    coarse = solve_climb(target, v0, tf, initial_altitude=h0, nodes=4, scheme='rk8')
+    assert coarse.converged and math.isnan(coarse.error_estimate)
+    truth, _ = references.continuous_shooting(target, v0, tf, h0)
+    planned = solve_climb(target, v0, tf, initial_altitude=h0, accuracy=1e-8, scheme='rk8')
+    assert planned.converged and planned.nodes > 4
+    assert planned.error_estimate <= 1e-8
+    assert abs(planned.gamma[0] - truth) <= planned.error_estimate * (
+        1.0 + np.max(np.abs(planned.gamma)))
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_rk8_bounds_hold_against_the_exact_climb(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        v0, tf = rng.uniform(400.0, 1300.0), rng.uniform(10.0, 150.0)
+        band, _ = references.highest(lambda g0: references.continuous_final_state(
+            g0, 0.0, v0, 0.0, tf)[0])
+        target = rng.uniform(0.2, 0.95) * band
+        truth, _ = references.continuous_shooting(target, v0, tf)
+        plan = solve_climb(target, v0, tf, accuracy=1e-9, scheme='rk8')
+        assert plan.converged, plan.message
+        assert abs(plan.gamma[0] - truth) <= plan.error_estimate * (
+            1.0 + np.max(np.abs(plan.gamma)))
