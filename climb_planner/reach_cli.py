@@ -8,6 +8,7 @@ curves of ``--altitudes``; ``--csv``; ``--json``). Units: ft, ft/s, s, rad.
 Errors are ValueError (invalid input) or OSError (a file); ``cli`` reports them.
 """
 
+import argparse
 import csv
 import math
 
@@ -21,7 +22,17 @@ UNITS = {'initial_speed': 'ft/s', 'horizon': 's', 'altitude': 'ft', 'gamma0': 'r
 
 
 def values_argument(text):
-    """Return the floats of 'A:B:STEP' (A, A + STEP, ... up to B inclusive) or 'a,b,c'."""
+    """Return the floats of 'A:B:STEP' (A, A + STEP, ... up to B inclusive) or 'a,b,c'.
+
+    argparse.ArgumentTypeError (argparse shows its message) when the text is neither.
+    """
+    try:
+        return _values(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _values(text):
     if ':' in text:
         parts = text.split(':')
         if len(parts) != 3:

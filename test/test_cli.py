@@ -291,3 +291,67 @@ def test_a_closed_output_ends_quietly(tmp_path, reader, unbuffered):
                            'echo "status=${PIPESTATUS[0]}"; cat err.txt'],
                           capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
     assert done.stdout in ('status=0\n', 'status=141\n'), done
+
+
+def test_reach_prints_the_band_and_the_shortest_horizon():
+    from climb_planner import reachable_band, shortest_horizon
+    done = run('reach', '--initial-speed', '960', '--horizon', '40', '--target-altitude',
+               '35000', '--json')
+    assert done.returncode == 0, done.stderr
+    summary = strict_json(done.stdout)
+    band, soonest = reachable_band(960.0, 40.0), shortest_horizon(35000.0, 960.0)
+    assert summary['band']['highest'] == band.highest
+    assert summary['band']['lowest_gamma0'] == band.lowest_gamma0
+    assert summary['shortest']['horizon'] == soonest.horizon
+    text = run('reach', '--initial-speed', '960', '--target-altitude', '35000')
+    assert text.returncode == 0 and f'reachable from t_f = {soonest.horizon:.6f} s' in text.stdout
+
+
+def test_reach_of_the_unreachable_exits_1_with_null():
+    done = run('reach', '--initial-speed', '960', '--target-altitude', '900000', '--json')
+    assert done.returncode == 1
+    assert strict_json(done.stdout)['shortest']['horizon'] is None
+
+
+@pytest.mark.parametrize('args, message', [
+    (['reach', '--initial-speed', '960'], 'give --horizon'),
+    (['reach', '--initial-speed', '-960', '--horizon', '40'], 'initial_speed must be > 0'),
+    (['envelope', '--speeds', '400:1300', '--horizons', '10:20:5'], 'START:STOP:STEP'),
+    (['envelope', '--speeds', '400:300:50', '--horizons', '10:20:5'], 'STOP >= START'),
+    (['envelope', '--speeds', '500', '--horizons', '0'], 'horizon must be > 0'),
+    (['envelope', '--speeds', '500', '--horizons', '10', '--plot', 'map.xyz'],
+     "unknown format 'xyz'"),
+])
+def test_bad_feasibility_questions_exit_2(args, message):
+    done = run(*args)
+    assert done.returncode == EXIT_INVALID
+    assert message in done.stderr and done.stdout.count('\n') <= 1
+
+
+def test_envelope_writes_json_csv_and_a_figure(tmp_path):
+    from climb_planner import envelope
+    table, figure = tmp_path / 'map.csv', tmp_path / 'map.png'
+    done = run('envelope', '--speeds', '400:1300:300', '--horizons', '10,40,120', '--json',
+               '--csv', str(table), '--plot', str(figure), '--altitudes', '20000')
+    assert done.returncode == 0, done.stderr
+    summary = strict_json(done.stdout)
+    local = envelope([400.0, 700.0, 1000.0, 1300.0], [10.0, 40.0, 120.0], altitudes=[20000.0])
+    assert summary['speeds'] == [400.0, 700.0, 1000.0, 1300.0]
+    assert summary['highest'] == local.highest.tolist()
+    assert summary['shortest'] == local.shortest.tolist()
+    with open(table) as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0] == ['initial_speed', 'horizon', 'highest', 'gamma0', 'error']
+    assert len(rows) == 1 + 4 * 3
+    assert float(rows[1 + 3 * 1 + 2][2]) == local.highest[1, 2]
+    assert figure.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_solve_the_steep_climb():
+    done = run('solve', *PAPER_ARGS, '--climb', 'steep', '--json')
+    assert done.returncode == 0, done.stderr
+    summary = strict_json(done.stdout)
+    local = solve_climb(35000.0, 960.0, 40.0, climb='steep')
+    assert summary['climb'] == 'steep'
+    assert summary['initial']['gamma'] == local.gamma[0]
+    assert summary['other_climb_gamma0'] == local.other_climb_gamma0
