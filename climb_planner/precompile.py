@@ -10,10 +10,10 @@ same kinds, floats and ints); ``precompile`` reaches all of them by running
 tiny solves down every path (every scheme, the coarse-grid ladder, a warm start,
 a steep climb and an unreachable target: the surveys of ``landscape``), the
 feasibility answers (``reach``) and writing a tiny ~/path. With an empty cache
-it compiles the landscape's kernels, the RK4 passes and the ~/path writer in a
-second process while this one compiles the sweep, the Euler and rk8 passes,
-then Newton, loading the other's work from the cache. When the cache is
-complete (a marker file) it only loads. The helper runs in a session
+it compiles the landscape's kernels and the ~/path writer in a second process
+while this one compiles the sweep, every scheme's passes and the guesses'
+kernels, then Newton, loading the other's work from the cache.
+When the cache is complete (a marker file) it only loads. The helper runs in a session
 of its own (a terminal's Ctrl-C reaches the node only) and ends when this
 process does, however it ends; ``stop_helper`` ends it at once.
 """
@@ -25,19 +25,19 @@ import time
 
 import numpy as np
 
-from . import cdr, landscape, poses, reach
+from . import accuracy, cdr, landscape, poses, reach
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
-from .guess import straight_line_guess
+from .guess import GUESS_POINTS, resample, straight_line_guess
 from .model import PAPER_AIRCRAFT
 from .newton import PASS_KERNELS
-from .schemes import EULER, RK4, RK8, SCHEMES
+from .schemes import EULER, prolong_rk8, RK4, RK8, SCHEMES, uniform_grid
 from .solver import solve_climb
 from .sweep import back_substitute
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the RK4 and rk8 passes are in the cache.
-_PASSES_DONE = 'passes compiled'
+#: Printed by the helper process when the landscape's kernels are in the cache.
+_LANDSCAPE_DONE = 'landscape compiled'
 #: Whether this process has run ``precompile`` to the end.
 _done = False
 
@@ -88,11 +88,22 @@ def _answer_reach():
     reach.envelope([500.0, 900.0], [20.0, 40.0], altitudes=[20000.0])
 
 
+def _compile_guesses():
+    """Compile the kernels of the guesses and the error estimate (``guess``, ``accuracy``)."""
+    u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 8)
+    for points in GUESS_POINTS.values():
+        coarse = resample(u, 4, points)
+        resample((u[0], u[1], u[2], u[3]), 4, points)           # a warm start's rows
+    accuracy.error_estimate(u, (4, coarse), EULER, 0.0)         # at the plan's own samples
+    accuracy.error_estimate(u, (3, resample(u, 3)), EULER, 0.0)  # interpolated
+    prolong_rk8(coarse, np.empty((4, 9)), 5.0, PAPER_AIRCRAFT.kernel_constants())
+    uniform_grid(40.0, 8)
+
+
 def _helper():
-    """Body of the helper process: the landscape's marches and searches, RK4 passes, ~/path."""
+    """Body of the helper process: the landscape's kernels, then ~/path."""
     _compile_landscape()
-    _compile_passes(RK4)
-    print(_PASSES_DONE, flush=True)
+    print(_LANDSCAPE_DONE, flush=True)
     _build_path()
 
 
@@ -165,11 +176,12 @@ def precompile():
     try:
         back_substitute(np.zeros((2, 4)), np.zeros((2, 4)), 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
                         np.empty(4))
-        _compile_passes(EULER)
-        _compile_passes(RK8)
+        for scheme in SCHEMES.values():
+            _compile_passes(scheme)
+        _compile_guesses()
         if helper is not None:
-            helper.stdout.readline()    # the landscape and passes are cached (or it died)
-        _solve_reachable()              # compiles Newton; loads the passes and the landscape
+            helper.stdout.readline()    # the landscape is cached (or the helper died)
+        _solve_reachable()              # compiles Newton; loads the landscape
         _solve_unreachable()
         _answer_reach()
         if helper is not None:

@@ -269,8 +269,10 @@ def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
             euler_step(u_n, d, constants, phi, a, g, slope, scratch)
         elif scheme == RK4:
             rk4_step(u_n, d, constants, phi, a, g, slope, scratch)
+        elif slope:     # rk8_step with a literal flag: the Newton passes' two specialisations
+            rk8_step(u_n, d, constants, phi, a, g, True, scratch)
         else:
-            rk8_step(u_n, d, constants, phi, a, g, slope, scratch)
+            rk8_step(u_n, d, constants, phi, a, g, False, scratch)
         if not (phi[2] > 0.0 and math.isfinite(phi[0] + phi[1] + phi[2])):
             return -math.inf, math.nan, math.nan
         if slope:
