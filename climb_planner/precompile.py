@@ -30,7 +30,7 @@ from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 from .guess import GUESS_POINTS, resample, straight_line_guess
 from .model import PAPER_AIRCRAFT
 from .newton import PASS_KERNELS
-from .schemes import EULER, prolong_rk8, RK4, RK8, SCHEMES, uniform_grid
+from .schemes import EULER, prolong_rk8, RK8, SCHEMES, uniform_grid
 from .solver import solve_climb
 from .sweep import back_substitute
 

@@ -5,6 +5,7 @@ shooting on gamma(0), sampled twice as finely as the planner samples) and, for
 the plan's own grid, shooting with the scheme's recursion written again.
 """
 
+import functools
 import math
 
 from climb_planner import (ClimbStatus, envelope, reachable_band, shortest_horizon,
@@ -17,6 +18,7 @@ import references
 PLANS = [('euler', {}), ('rk4', {'accuracy': 1e-8}), ('rk8', {'accuracy': 1e-8})]
 
 
+@functools.lru_cache
 def held_out(seed, count, speeds, horizons, altitudes):
     """Random (target, V0, t_f, h0, exact landscape) with the target inside the band."""
     rng = np.random.default_rng(seed)
@@ -53,21 +55,16 @@ def check_plan(solution, exact, climb):
         assert abs(solution.other_climb_gamma0 - other) <= gamma_bound(solution)
 
 
-@pytest.mark.parametrize('scheme, keywords', PLANS, ids=[scheme for scheme, _ in PLANS])
-def test_every_reachable_target_of_the_operating_space_converges(scheme, keywords):
-    cases = held_out(22, 8, (400.0, 1300.0), (10.0, 150.0), (0.0, 30000.0))
-    for target, v0, tf, h0, exact in cases:
-        for climb in ('shallow', 'steep'):
-            solution = solve_climb(target, v0, tf, initial_altitude=h0, scheme=scheme,
-                                   climb=climb, **keywords)
-            check_plan(solution, exact, climb)
+#: Held-out spaces: (seed, cases, V0 [ft/s], t_f [s], h0 [ft]). Long horizons and fast
+#: aircraft give h(t_f) several maxima (the climb loops over the top).
+SPACES = {'operating': (22, 8, (400.0, 1300.0), (10.0, 150.0), (0.0, 30000.0)),
+          'long_horizons': (2201, 6, (300.0, 1500.0), (5.0, 300.0), (0.0, 40000.0))}
 
 
 @pytest.mark.parametrize('scheme, keywords', PLANS, ids=[scheme for scheme, _ in PLANS])
-def test_every_reachable_target_of_long_horizons_converges(scheme, keywords):
-    """Fast aircraft on long horizons: h(t_f) has several maxima (the climb loops)."""
-    cases = held_out(2201, 6, (300.0, 1500.0), (5.0, 300.0), (0.0, 40000.0))
-    for target, v0, tf, h0, exact in cases:
+@pytest.mark.parametrize('space', SPACES)
+def test_every_reachable_target_converges(space, scheme, keywords):
+    for target, v0, tf, h0, exact in held_out(*SPACES[space]):
         for climb in ('shallow', 'steep'):
             solution = solve_climb(target, v0, tf, initial_altitude=h0, scheme=scheme,
                                    climb=climb, **keywords)

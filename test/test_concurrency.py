@@ -6,6 +6,7 @@ of them well past the ROS default queue of 10) is decided by the node's
 structure alone, not by how fast this machine solves: no timing in here.
 """
 
+import contextlib
 import threading
 import tracemalloc
 
@@ -21,28 +22,29 @@ from rosnode import PAPER, PlannerClient
 NAMESPACE = '/held'
 
 
-@pytest.fixture
-def held_planner(ros, monkeypatch):
-    """Serve a planner by ``node.serve`` in a thread; yield (client, planner, started, release).
+@contextlib.contextmanager
+def holding(monkeypatch, module, name, namespace):
+    """Serve a planner by ``node.serve`` in a thread, ``module.name`` held on an event.
 
-    ``started`` is set when a solve begins; no solve returns before ``release``.
+    Yields (client, planner, started, release): ``started`` is set when the
+    held function is called; it returns only after ``release``.
     """
     started, release = threading.Event(), threading.Event()
-    solve = node_module.solve_climb
+    function = getattr(module, name)
 
-    def held_solve(**kwargs):
+    def held(*args, **kwargs):
         started.set()
-        assert release.wait(120), 'the test never released the solve'
-        return solve(**kwargs)
+        assert release.wait(120), 'the test never released the call'
+        return function(*args, **kwargs)
 
-    monkeypatch.setattr(node_module, 'solve_climb', held_solve)
-    planner = node_module.ClimbPlannerNode(namespace=NAMESPACE)
+    monkeypatch.setattr(module, name, held)
+    planner = node_module.ClimbPlannerNode(namespace=namespace)
     planner.make_ready()
     stop = threading.Event()
     outcome = []
     server = threading.Thread(target=lambda: outcome.append(node_module.serve(planner, stop)))
     server.start()
-    client = PlannerClient(planner=f'{NAMESPACE}/climb_planner')
+    client = PlannerClient(planner=f'{namespace}/climb_planner')
     try:
         client.wait_for_planner()
         yield client, planner, started, release
@@ -53,6 +55,13 @@ def held_planner(ros, monkeypatch):
         server.join()
         planner.destroy_node()
     assert outcome == [(0, True)]       # stopped cleanly, nothing left running
+
+
+@pytest.fixture
+def held_planner(ros, monkeypatch):
+    """Serve a planner whose every solve waits for ``release`` (``holding``)."""
+    with holding(monkeypatch, node_module, 'solve_climb', NAMESPACE) as held:
+        yield held
 
 
 def test_parameter_services_answer_while_a_plan_runs(held_planner):
@@ -74,23 +83,8 @@ def test_a_map_holds_up_neither_plans_nor_parameters(ros, monkeypatch):
     """
     from climb_planner import feasibility
     from rcl_interfaces.srv import SetParametersAtomically
-    started, release = threading.Event(), threading.Event()
-    compute = feasibility.envelope
-
-    def held_envelope(*args, **kwargs):
-        started.set()
-        assert release.wait(120), 'the test never released the map'
-        return compute(*args, **kwargs)
-
-    monkeypatch.setattr(feasibility, 'envelope', held_envelope)
-    planner = node_module.ClimbPlannerNode(namespace='/mapping')
-    planner.make_ready()
-    stop = threading.Event()
-    server = threading.Thread(target=lambda: node_module.serve(planner, stop))
-    server.start()
-    client = PlannerClient(planner='/mapping/climb_planner')
-    try:
-        client.wait_for_planner()
+    with holding(monkeypatch, feasibility, 'envelope', '/mapping') as held:
+        client, _, started, release = held
         maps = client.node.create_client(SetParametersAtomically, '/mapping/climb_planner/'
                                          'envelope', qos_profile=node_module.REQUESTS)
         assert maps.wait_for_service(timeout_sec=30)
@@ -102,12 +96,6 @@ def test_a_map_holds_up_neither_plans_nor_parameters(ros, monkeypatch):
         assert not mapping.done()                       # the map is still held
         release.set()
         assert client.wait(mapping).result.successful
-    finally:
-        release.set()
-        client.close()
-        stop.set()
-        server.join()
-        planner.destroy_node()
 
 
 def test_a_burst_of_requests_is_queued_and_answered_in_order(held_planner):
