@@ -4,9 +4,9 @@ Prints, after warm-up, in one run:
 
 - the 50 x 50 map of the highest reachable altitude (V0 400-1300 ft/s, t_f 10-120 s,
   accuracy 1e-6): ``climb_planner.envelope``'s median wall time, and scipy doing the same
-  point by point (solve_ivp DOP853, rtol 1e-10, inside minimize_scalar's bounded search
-  over gamma(0) in [-pi/2, pi/2]) on SCIPY_POINTS random points of the map, scaled to
-  the map's 2500; their ratio, and how far the two maps' values are apart there;
+  point by point (``scipy_highest``: solve_ivp DOP853 on samples of gamma(0), bounded
+  maximisation around every sampled peak) on SCIPY_POINTS random points of the map,
+  scaled to the map's 2500; their ratio, and how far the two maps' values are apart;
 - ``shortest_horizon`` for targets 5000-60000 ft from 960 ft/s: median and worst time;
 - ``reachable_band`` of the paper's case: median time.
 
@@ -34,16 +34,26 @@ SCIPY_POINTS = 25
 
 
 def scipy_highest(v0, horizon):
-    """Return the highest h(t_f) over gamma(0) by scipy alone: DOP853, bounded maximisation."""
+    """Return the highest h(t_f) over gamma(0) by scipy alone, as the planner searches.
+
+    solve_ivp DOP853 (rtol 1e-10) on 33 samples of gamma(0) in [-pi/2, pi/2], then
+    minimize_scalar's bounded search between the neighbours of every local maximum.
+    """
     def final_altitude(g0):
         solution = integrate.solve_ivp(lambda t, u: references.paper_rhs(*u[:3]),
                                        (0.0, horizon), [0.0, g0, v0, 0.0], method='DOP853',
                                        rtol=1e-10, atol=1e-8)
-        return solution.y[0, -1]
-    best = optimize.minimize_scalar(lambda g0: -final_altitude(g0),
-                                    bounds=(-0.5 * math.pi, 0.5 * math.pi), method='bounded',
-                                    options={'xatol': 1e-8})
-    return -best.fun
+        return solution.y[0, -1] if solution.success else -math.inf
+    grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 33)
+    values = [final_altitude(g0) for g0 in grid]
+    best = max(values)
+    for j in range(len(grid)):
+        if values[j] >= values[max(j - 1, 0)] and values[j] >= values[min(j + 1, 32)]:
+            peak = optimize.minimize_scalar(
+                lambda g0: -final_altitude(g0), bounds=(grid[max(j - 1, 0)], grid[min(j + 1, 32)]),
+                method='bounded', options={'xatol': 1e-8})
+            best = max(best, -peak.fun)
+    return best
 
 
 def timed(function, repeat):
@@ -76,7 +86,8 @@ def main():
                 for (i, j), value in zip(points, theirs))
     print(f'envelope 50 x 50, accuracy 1e-6: {ours:.3f} s median, {worst:.3f} s worst of '
           f'{args.repeat}; error bound <= {result.error.max():.2g} ft')
-    print(f'scipy point by point (DOP853 + bounded maximisation), scaled from {SCIPY_POINTS} '
+    print(f'scipy point by point (DOP853, samples + bounded maximisation), scaled from '
+          f'{SCIPY_POINTS} '
           f'points: {scipy_map:.1f} s; ratio {scipy_map / ours:.0f}x; largest relative '
           f'difference {apart:.2g}')
     targets = np.linspace(5000.0, 60000.0, 12)

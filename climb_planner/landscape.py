@@ -43,6 +43,7 @@ SURVEY_FIELDS = ('fold_gamma0', 'highest', 'highest_rate', 'shallow', 'steep',
                  'lowest_gamma0', 'lowest', 'lowest_rate')
 #: Steps of a ``survey`` call above which its climbs are split across the cores.
 PARALLEL_STEPS = 200_000
+_CORES = os.cpu_count() or 1
 _pool = None
 _pool_lock = threading.Lock()
 
@@ -241,7 +242,7 @@ def _pool_executor():
     global _pool
     with _pool_lock:
         if _pool is None:
-            _pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1,
+            _pool = ThreadPoolExecutor(max_workers=_CORES,
                                        thread_name_prefix='climb_planner-survey')
         return _pool
 
@@ -252,16 +253,19 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
 
     A large survey is split across the cores (the result does not depend on it).
     """
-    columns = np.broadcast_arrays(*(np.asarray(a, float) for a in (
-        h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)))
-    shape = columns[0].shape
-    inputs = np.empty((columns[0].size, _INPUTS))
-    for k, column in enumerate(columns):
-        inputs[:, k] = column.ravel()
+    given = (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)
+    if all(isinstance(a, (float, int)) for a in given):     # one climb (a plan's): as is
+        shape, inputs = (), np.array([given], dtype=float)
+    else:
+        columns = np.broadcast_arrays(*(np.asarray(a, float) for a in given))
+        shape = columns[0].shape
+        inputs = np.empty((columns[0].size, _INPUTS))
+        for k, column in enumerate(columns):
+            inputs[:, k] = column.ravel()
     inputs[:, _D] = inputs[:, _D] / inputs[:, _NODES]       # the horizon column holds d
     out = np.empty((inputs.shape[0], len(SURVEY_FIELDS)))
     path = np.empty((4, 0)) if path is None else path
-    workers = min(os.cpu_count() or 1, inputs.shape[0])
+    workers = min(_CORES, inputs.shape[0])
     if (mode != SURVEY or workers < 2
             or float(inputs[:, _NODES].sum()) * SAMPLE_COUNT < PARALLEL_STEPS):
         _run(mode, scheme, inputs, constants, lowest, path, out)
