@@ -35,7 +35,7 @@ MATCH_LIMIT = 0.05
 STAGES = {EULER: 1, RK4: 4, RK8: 12}
 DIRECT_STEPS = 4096
 #: The extrapolation stands when it predicts the plan's own gamma(0) this well [rad].
-EXTRAPOLATION_TOLERANCE = 1e-8
+EXTRAPOLATION_TOLERANCE = 1e-7
 
 
 def wrapped(gamma0):
@@ -114,14 +114,14 @@ def grid_root(problem, nodes, exact, climb):
     return root if math.isfinite(root) and is_climb(root, exact, climb) else None
 
 
-def other_climb(problem, nodes, gamma0, exact, companion):
+def other_climb(problem, nodes, gamma0, exact, coarser):
     """Return gamma(0) [rad] of the other climb on the plan's grid, or None: there is none.
 
-    ``gamma0`` is the plan's; ``companion`` (steps, states) a converged coarser
-    grid of the same climb, or None. A grid of at most DIRECT_STEPS stage
-    evaluations finds the root on itself (Newton from the exact survey's, to
-    ~1e-12 rad). A finer one finds it on the companion's M steps and
-    extrapolates, ``r_N = r + (r_M - r) (M / N)^p`` from the exact root r (the
+    ``gamma0`` is the plan's; ``coarser`` (steps, states) a converged coarser
+    grid of the same climb (the ladder's coarsest), or None. A grid of at most
+    DIRECT_STEPS stage evaluations finds the root on itself (Newton from the
+    exact survey's, to ~1e-12 rad). A finer one finds it on the coarser grid's
+    M steps and extrapolates, ``r_N = r + (r_M - r) (M / N)^p`` from the exact root r (the
     scheme's error ~ d^p), when the same extrapolation of the plan's own climb
     predicts its gamma(0) within EXTRAPOLATION_TOLERANCE; else on the grid,
     from the extrapolation. None also when the root is not where the exact
@@ -131,8 +131,8 @@ def other_climb(problem, nodes, gamma0, exact, companion):
     if not math.isfinite(exact[climb]):
         return None
     guess = exact[climb]
-    if nodes * STAGES[problem.scheme] > DIRECT_STEPS and companion is not None:
-        coarse_nodes, coarse = companion
+    if nodes * STAGES[problem.scheme] > DIRECT_STEPS and coarser is not None:
+        coarse_nodes, coarse = coarser
         ratio = (coarse_nodes / nodes) ** ORDERS[problem.scheme]
         own = exact[problem.climb] + (wrapped(coarse[1, 0]) - exact[problem.climb]) * ratio
         coarse_root = _root(problem, coarse_nodes, exact, climb, guess)

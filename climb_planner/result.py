@@ -96,7 +96,7 @@ class ClimbSolution:
         converged plan is.
     other_climb_gamma0 : float or None
         gamma(0) [rad] of the other climb to the same target on the plan's
-        scheme and grid (within ~1e-8 rad, ``climbs.other_climb``); None when
+        scheme and grid (within ~1e-7 rad, ``climbs.other_climb``); None when
         there is none or the plan did not converge.
     """
 

@@ -134,7 +134,8 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
         estimate, extra = _checked_bound(problem, companion, estimate, outcome.update, exact,
                                          contraction)
         coarse_iterations += extra
-    other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact, companion)
+    other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact,
+                               solved[0] if solved else companion)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate, other)
 
 

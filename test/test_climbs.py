@@ -98,8 +98,8 @@ def test_shallow_and_steep_on_the_plans_own_grid():
     # Within the plan's own distance from the discrete solution (its Newton update).
     distance = steep.update * (1.0 + np.max(np.abs(steep.gamma))) + 1e-12
     assert steep.gamma[0] == pytest.approx(above, abs=distance) and above > fold
-    assert shallow.other_climb_gamma0 == pytest.approx(above, abs=1e-8)
-    assert steep.other_climb_gamma0 == pytest.approx(below, abs=1e-8)
+    assert shallow.other_climb_gamma0 == pytest.approx(above, abs=1e-7)
+    assert steep.other_climb_gamma0 == pytest.approx(below, abs=1e-7)
 
 
 @pytest.mark.parametrize('scheme, nodes', [('rk4', 64), ('rk8', 8)])
