@@ -16,8 +16,6 @@ Both services take ``rcl_interfaces/srv/SetParametersAtomically`` requests, as
   (``envelope_message``); the reason says its size and highest altitude.
 """
 
-import math
-
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .messages import parse_request, RequestError
@@ -138,8 +136,3 @@ def envelope_arrays(message):
     top = data[speeds + horizons:]
     return (data[:speeds], data[speeds:speeds + horizons],
             [top[i * horizons:(i + 1) * horizons] for i in range(speeds)])
-
-
-def finite_or_none(value):
-    """Return a float, or None for nan (JSON has no nan)."""
-    return value if math.isfinite(value) else None

@@ -5,10 +5,12 @@ paper's forward Euler, or RK4) on N equal steps of d = horizon / N; Newton
 (``newton``) linearises the discrete system about the iterate (for Euler the
 paper's ``(a_kj)_n``, ``(g_k)_n``) and each linear system is solved by the sweep
 (``sweep``). Newton starts from the ladder of coarser grids or a previous plan
-(``guess``); every converged plan carries its estimated error against the ODE
-(``accuracy``), and ``accuracy=`` chooses N to meet a bound. An unreachable
-target is told the highest altitude it can have (``reach``). Inputs and defaults:
-``inputs``; the result: ``result``.
+(``guess``), and lands on the climb asked for, shallow or steep (``climbs``: a
+survey of the exact climb checks it; shooting onto the root when Newton fails or
+lands elsewhere). Every converged plan carries its estimated error against the
+ODE (``accuracy``), and ``accuracy=`` chooses N to meet a bound. An unreachable
+target is told the highest altitude it can have and from which horizon it is
+reachable (``reach``). Inputs and defaults: ``inputs``; the result: ``result``.
 """
 
 import math
