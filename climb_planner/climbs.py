@@ -23,8 +23,10 @@ from .schemes import EULER, ORDERS, RK4, RK8
 
 SHALLOW, STEEP = 'shallow', 'steep'
 CLIMBS = (SHALLOW, STEEP)
-#: The longest step [s] of the survey of the exact climb.
+#: The longest step [s] of the survey of the exact climb, and its most steps (a
+#: horizon beyond PROXY_STEP PROXY_MAX_NODES s gets longer steps: a coarser guide).
 PROXY_STEP = 20.0
+PROXY_MAX_NODES = 500
 #: Newton's gamma(0) is the survey's root when within this fraction of the gap
 #: to the nearest of the fold and the other root ...
 MATCH_FRACTION = 0.25
@@ -50,8 +52,8 @@ def other(climb):
 
 
 def proxy_nodes(horizon):
-    """Return the ``rk8`` steps of the exact climb's survey: at most PROXY_STEP s each, >= 2."""
-    return max(2, math.ceil(horizon / PROXY_STEP))
+    """Return the ``rk8`` steps of the exact climb's survey: >= 2, <= PROXY_MAX_NODES."""
+    return min(max(2, math.ceil(horizon / PROXY_STEP)), PROXY_MAX_NODES)
 
 
 def exact_survey(problem):

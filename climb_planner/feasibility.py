@@ -30,8 +30,8 @@ UNITS = {'initial_speed': 'ft/s', 'horizon': 's', 'target_altitude': 'ft',
          'initial_altitude': 'ft', 'initial_x': 'ft', 'speeds': 'ft/s', 'horizons': 's'}
 #: Labels of the ~/envelope message's dimensions.
 ENVELOPE_LABELS = ('speeds', 'horizons', 'highest')
-#: Most points of one ~/envelope map.
-MAX_ENVELOPE_POINTS = 250_000
+#: Most points of one ~/envelope map (a 200 x 200 map takes a few seconds).
+MAX_ENVELOPE_POINTS = 40_000
 
 
 def _as_given(name, value):

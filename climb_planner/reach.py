@@ -28,7 +28,10 @@ DEFAULT_ACCURACY = 1e-6
 MAX_DOUBLINGS = 8
 #: A change this small relative to the scale is rounding: it meets any check.
 ROUNDING = 1e-12
-#: ``shortest_horizon`` looks up to this horizon [s] ...
+#: The longest horizon [s] a band, an envelope or a shortest-horizon search takes
+#: (its surveys' steps grow with it).
+MAX_HORIZON = 3600.0
+#: ``shortest_horizon`` looks up to this horizon [s] by default ...
 SHORTEST_HORIZON_LIMIT = 600.0
 #: ... first on horizons this far apart [s], then by Newton's method on t_f
 #: (dH/dt_f at the fold is the climb rate there) to HORIZON_TOLERANCE [s].
@@ -65,6 +68,13 @@ class Envelope(NamedTuple):
     error: np.ndarray       # bound on the error of highest [ft], shape (S, H)
     altitudes: np.ndarray   # targets [ft], shape (A,)
     shortest: np.ndarray    # shortest horizon [s] to each altitude from each speed, (A, S)
+
+
+def _horizon(name, value):
+    value = positive(name, value)
+    if value > MAX_HORIZON:
+        raise ValueError(f'{name} must be at most {MAX_HORIZON:g} s, got {value!r}')
+    return value
 
 
 def _accuracy(accuracy):
@@ -134,7 +144,7 @@ def reachable_band(initial_speed, horizon, *, initial_altitude=0.0, initial_x=0.
         _constants(aircraft), *(np.array([value]) for value in (
             check_input('initial_altitude', initial_altitude),
             check_input('initial_speed', initial_speed), check_input('initial_x', initial_x),
-            check_input('horizon', horizon))), _accuracy(accuracy), lowest=True)
+            _horizon('horizon', horizon))), _accuracy(accuracy), lowest=True)
     _require_met(fields['met'][0], accuracy)
     return Band(*(float(fields[name][0]) for name in (
         'highest', 'fold_gamma0', 'lowest', 'lowest_gamma0', 'error')), int(fields['nodes'][0]))
@@ -229,7 +239,7 @@ def shortest_horizon(target_altitude, initial_speed, *, initial_altitude=0.0, in
     descent the least whose lowest is; its gamma(0) [rad] is the one climb
     there. ``horizon`` nan when the target is not reachable up to ``limit`` s.
     """
-    limit = positive('limit', limit)
+    limit = _horizon('limit', limit)
     horizon, gamma0 = shortest_horizons(
         _constants(aircraft), *(np.array([value]) for value in (
             check_input('target_altitude', target_altitude),
@@ -252,9 +262,11 @@ def _grid(name, values):
     array = np.atleast_1d(np.asarray(values, dtype=float))
     if array.ndim != 1 or array.shape[0] == 0:
         raise ValueError(f'{name} must be a non-empty 1-D sequence, got shape {array.shape}')
-    rule = {'speeds': 'initial_speed', 'horizons': 'horizon'}.get(name, 'target_altitude')
     for value in array:
-        check_input(rule, value)
+        if name == 'horizons':
+            _horizon('horizon', value)
+        else:
+            check_input('initial_speed' if name == 'speeds' else 'target_altitude', value)
     return array
 
 

@@ -186,3 +186,13 @@ def test_the_envelope_is_the_bands():
 def test_bad_input_names_the_field_and_the_rule(call, rule):
     with pytest.raises(ValueError, match=rule):
         call()
+
+
+def test_long_horizons_are_bounded_work():
+    """A horizon of any length is answered (the surveys' steps are capped), or refused."""
+    solution = solve_climb(35000.0, 960.0, 1e9)
+    assert not solution.converged and solution.status is ClimbStatus.UNREACHABLE
+    with pytest.raises(ValueError, match='horizon must be at most 3600 s'):
+        reachable_band(960.0, 1e6)
+    with pytest.raises(ValueError, match='limit must be at most 3600 s'):
+        shortest_horizon(35000.0, 960.0, limit=1e6)
