@@ -44,6 +44,11 @@ MESSAGES = {
 }
 
 
+#: The end of an unreachable message when every climb stops being valid (V <= 0).
+NO_VALID_CLIMB = ('; no gamma(0) in [-pi/2, pi/2] keeps V > 0 over the horizon on this grid; '
+                  '{shortest}')
+
+
 def newton_steps(count):
     """Return '1 Newton iteration' or 'N Newton iterations'."""
     return f'{count} Newton iteration' + ('' if count == 1 else 's')

@@ -27,7 +27,7 @@ from .landscape import ROOT_TOLERANCE
 from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
-from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
+from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps, NO_VALID_CLIMB
 from .schemes import EULER, RK8, SCHEMES, STEP_NAMES, uniform_grid
 
 
@@ -301,7 +301,11 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
     gamma = u[1] + turns if turns else u[1]
     if status is ClimbStatus.CONVERGED and accuracy and not plan.error_estimate <= accuracy:
         status = ClimbStatus.INACCURATE
-    message = MESSAGES[status].format(
+    if status is ClimbStatus.UNREACHABLE and not math.isfinite(bound[0]):
+        status_message = MESSAGES[ClimbStatus.UNREACHABLE].split(';')[0] + NO_VALID_CLIMB
+    else:
+        status_message = MESSAGES[status]
+    message = status_message.format(
         newton_steps=newton_steps(iterations), iterations=iterations, step=step,
         update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,

@@ -192,6 +192,7 @@ def test_long_horizons_are_bounded_work():
     """A horizon of any length is answered (the surveys' steps are capped), or refused."""
     solution = solve_climb(35000.0, 960.0, 1e9)
     assert not solution.converged and solution.status is ClimbStatus.UNREACHABLE
+    assert 'no gamma(0) in [-pi/2, pi/2] keeps V > 0 over the horizon' in solution.message
     with pytest.raises(ValueError, match='horizon must be at most 3600 s'):
         reachable_band(960.0, 1e6)
     with pytest.raises(ValueError, match='limit must be at most 3600 s'):
