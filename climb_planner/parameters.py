@@ -51,8 +51,8 @@ OUTPUT_PARAMETERS = {
                        {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES + 1,
                                                        step=1)]}),
     'warm_start': (False, 'start Newton from the last plan when it is close (same scheme and '
-                   'aircraft, a nearly repeated request): keeps a repeated plan on its branch; '
-                   'no faster than the default guess', {}),
+                   'aircraft, a nearly repeated request); no faster than the default guess; '
+                   "the climb is the climb parameter's either way", {}),
 }
 
 #: Every parameter the node declares: name -> (default, description, descriptor ranges).
