@@ -79,8 +79,7 @@ def _land(problem, nodes, u, outcome, exact, contraction):
     bound = None
     root = climbs.grid_root(problem, nodes, exact, problem.climb)
     if root is None:
-        grid = climbs.grid_survey(problem, nodes)
-        bound = (grid['highest'], grid['fold_gamma0'])
+        grid, bound = _grid_bound(problem, nodes)
         root = grid[problem.climb]
         status = (ClimbStatus.UNREACHABLE if not problem.target <= grid['highest'] else
                   ClimbStatus.NO_SUCH_CLIMB if not math.isfinite(root) else None)
@@ -102,6 +101,21 @@ def _land(problem, nodes, u, outcome, exact, contraction):
     return u, outcome, bound
 
 
+def _grid_bound(problem, nodes):
+    """Survey the plan's grid; return (the survey, (highest h(t_f) [ft], its gamma(0) [rad]))."""
+    grid = climbs.grid_survey(problem, nodes)
+    return grid, (grid['highest'], grid['fold_gamma0'])
+
+
+def _coarser(problem, u, nodes, exact, contraction):
+    """Solve the climb on ``nodes`` steps from ``u`` resampled; return (u, outcome, iterations)."""
+    coarse = resample(u, nodes, GUESS_POINTS[problem.scheme])
+    first = run_newton(problem, coarse, contraction)
+    coarse, outcome, _ = _land(problem, nodes, coarse, first, exact, contraction)
+    return coarse, outcome, first.iterations + (outcome.iterations if outcome is not first
+                                                else 0)
+
+
 def _plan(problem, nodes, initial_guess, solved, contraction, exact):
     """Solve on ``nodes`` steps the climb ``problem.climb`` (``climbs``).
 
@@ -116,8 +130,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
         solved = []
     if outcome.status is not ClimbStatus.CONVERGED:
         if bound is None:
-            grid = climbs.grid_survey(problem, nodes)
-            bound = (grid['highest'], grid['fold_gamma0'])
+            _, bound = _grid_bound(problem, nodes)
         return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None)
     companion = solved[-1] if solved else None
     # A warm start, a ladder that failed or a shot: solve the companion from the plan (on
@@ -125,10 +138,8 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
     for coarse in sorted({companion_nodes(nodes, problem.scheme), max(nodes // 2, 1)}):
         if companion is not None:
             break
-        u_coarse = resample(u, coarse, GUESS_POINTS[problem.scheme])
-        extra = run_newton(problem, u_coarse, contraction)
-        u_coarse, landed, _ = _land(problem, coarse, u_coarse, extra, exact, contraction)
-        coarse_iterations += extra.iterations + (landed.iterations if landed is not extra else 0)
+        u_coarse, landed, extra = _coarser(problem, u, coarse, exact, contraction)
+        coarse_iterations += extra
         if landed.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
     estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update)
@@ -153,10 +164,7 @@ def _checked_bound(problem, companion, bound, update, exact, contraction):
     third = coarse_nodes // 2
     if third < 1:
         return math.nan, 0
-    u = resample(coarse, third, GUESS_POINTS[RK8])
-    first = run_newton(problem, u, contraction)
-    u, outcome, _ = _land(problem, third, u, first, exact, contraction)
-    iterations = first.iterations + (outcome.iterations if outcome is not first else 0)
+    u, outcome, iterations = _coarser(problem, coarse, third, exact, contraction)
     if outcome.status is not ClimbStatus.CONVERGED:
         return math.nan, iterations
     coarser = accuracy_module.error_estimate(coarse, (third, u), RK8, 0.0)
