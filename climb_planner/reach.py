@@ -37,6 +37,9 @@ SHORTEST_HORIZON_LIMIT = 600.0
 #: (dH/dt_f at the fold is the climb rate there) to HORIZON_TOLERANCE [s].
 HORIZON_SPACING = 5.0
 HORIZON_TOLERANCE = 1e-9
+#: Horizons surveyed in one call of the scan, and most rounds of the Newton search.
+SCAN_CHUNK = 8
+HORIZON_ROUNDS = 200
 
 
 class Band(NamedTuple):
@@ -168,7 +171,7 @@ def _horizon_search(constants, targets, h0, v0, x0, accuracy, low, high):
     horizon, gamma0 = high.copy(), np.full(count, math.nan)
     pending = np.flatnonzero(np.isfinite(high))
     t = 0.5 * (low + high)
-    for _ in range(200):
+    for _ in range(HORIZON_ROUNDS):
         if pending.shape[0] == 0:
             break
         at = t[pending]
@@ -177,8 +180,7 @@ def _horizon_search(constants, targets, h0, v0, x0, accuracy, low, high):
         up = climbing[pending]
         value = np.where(up, fields['highest'], fields['lowest'])
         rate = np.where(up, fields['highest_rate'], fields['lowest_rate'])
-        gap = np.where(up, value - targets[pending], targets[pending] - value)
-        reached = gap >= 0.0
+        reached = np.where(up, value >= targets[pending], value <= targets[pending])
         high[pending] = np.where(reached, at, high[pending])
         low[pending] = np.where(reached, low[pending], at)
         gamma0[pending] = np.where(up, fields['fold_gamma0'], fields['lowest_gamma0'])
@@ -207,11 +209,10 @@ def shortest_horizons(constants, targets, v0, h0, x0, accuracy, limit=SHORTEST_H
     if steps.shape[0] == 0 or steps[-1] < limit:
         steps = np.append(steps, limit)
     pending = np.flatnonzero(targets != h0)
-    chunk = 8
-    for first in range(0, steps.shape[0], chunk):
+    for first in range(0, steps.shape[0], SCAN_CHUNK):
         if pending.shape[0] == 0:
             break
-        grid = steps[first:first + chunk]
+        grid = steps[first:first + SCAN_CHUNK]
         index = np.repeat(pending, grid.shape[0])
         at = np.tile(grid, pending.shape[0])
         fields = _checked_survey(constants, h0[index], v0[index], x0[index], at, accuracy,
