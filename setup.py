@@ -29,6 +29,7 @@ setup(
         'console_scripts': [
             'climb_planner = climb_planner.cli:main',
             'climb_planner_node = climb_planner.entry:node',
+            'climb_planner_lifecycle_node = climb_planner.entry:lifecycle_node',
         ],
     },
 )

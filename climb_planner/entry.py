@@ -98,12 +98,25 @@ class StopSignals:
         self._stopped.wait()
 
 
-def node():
-    """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
+def _signals():
+    """Install the stop signals and the malloc settings, then watch for signals."""
     signals = StopSignals()
     keep_freed_memory()             # before any thread exists (``memory``)
     signals.watch()
+    return signals
+
+
+def node():
+    """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
+    signals = _signals()
     from .node import main          # rclpy, numpy, numba: a stop now ends the process at once
+    return main(signals=signals)
+
+
+def lifecycle_node():
+    """Console script ``climb_planner_lifecycle_node``: the managed planner (``managed``)."""
+    signals = _signals()
+    from .managed import main       # as ``node``
     return main(signals=signals)
 
 

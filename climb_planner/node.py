@@ -39,9 +39,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.lifecycle.publisher import LifecyclePublisher
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.signals import SignalHandlerOptions
@@ -93,7 +95,7 @@ class _Settings(NamedTuple):
 
 
 class _Closing(Exception):
-    """The node is stopping: a callback that has not started does nothing."""
+    """The node is stopping, or not serving: a callback that has not started does nothing."""
 
 
 class _RefusalLog:
@@ -125,22 +127,20 @@ class ClimbPlannerNode(Node):
 
     Made in two steps: the constructor declares the parameters (raising
     StartupError for a start-up value that breaks its rule); ``make_ready``
-    makes the kernels ready, then serves.
+    makes the kernels ready, then serves. The managed node (``managed``) takes
+    the same steps as lifecycle transitions.
     """
 
-    def __init__(self, **kwargs):
-        # The parameter services start in ``make_ready``: a `ros2 param` call before
-        # then would wait for a node that is not spinning yet.
-        super().__init__('climb_planner', start_parameter_services=False, **kwargs)
-        # qos_overrides.<topic>.publisher.{depth,history,reliability} at start-up.
-        overrides = QoSOverridingOptions.with_default_policies()
-        self._trajectory = self.create_publisher(Float64MultiArray, '~/trajectory', LATCHED,
-                                                 qos_overriding_options=overrides)
-        self._path = self.create_publisher(Path, '~/path', LATCHED,
-                                           qos_overriding_options=overrides)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._envelope = self.create_publisher(Float64MultiArray, '~/envelope', LATCHED,
-                                               qos_overriding_options=overrides)
+    def __init__(self, managed=False, **kwargs):
+        # Unmanaged, the parameter services start in ``make_ready``: a `ros2 param` call
+        # before then would wait for a node that is not spinning yet. A managed node
+        # spins from its start.
+        super().__init__('climb_planner', start_parameter_services=managed, **kwargs)
+        self._managed = managed
+        self._refusals = {}             # managed: start-up refusals by parameter name
+        self._interfaces = []           # the services and the timer (``_open``), once made
+        self._serving = not managed     # whether plans are served (managed: when active)
+        self._create_publishers(LifecyclePublisher if managed else Publisher)
         self.add_pre_set_parameters_callback(self._doubles_from_integers)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._parameters_changed)
@@ -161,37 +161,71 @@ class ClimbPlannerNode(Node):
         self._idle = threading.Condition()
         self._as_bytes = True           # publish CDR bytes (False: message objects)
 
+    def _create_publishers(self, kind):
+        """Create the publishers, the latched ones of class ``kind`` (managed: lifecycle ones).
+
+        ``qos_overrides.<topic>.publisher.{depth,history,reliability}`` are
+        read at start-up (declared here, before the parameter callbacks).
+        /diagnostics is a plain publisher: health is news in every state.
+        """
+        overrides = QoSOverridingOptions.with_default_policies()
+        self._trajectory, self._path, self._envelope = (
+            self.create_publisher(message, topic, LATCHED, qos_overriding_options=overrides,
+                                  publisher_class=kind)
+            for message, topic in ((Float64MultiArray, '~/trajectory'), (Path, '~/path'),
+                                   (Float64MultiArray, '~/envelope')))
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+
     def _declare_parameters(self):
         """Declare every parameter; refuse a start-up value that breaks its rule (StartupError).
 
         An integer given for a double parameter (``-p initial_altitude:=1000``)
         is taken as that double, as a request's fields are. Start-up values for
         names this node does not have are reported, not refused: one params
-        file often serves many nodes.
+        file often serves many nodes. A managed node keeps the default of a
+        refused value instead, and its ``configure`` fails until the
+        parameter is set (``_refuse``).
         """
         # rclpy's start-up values by name (Node keeps them there for declare_parameter;
         # without it, rclpy's own type check refuses an integer for a double).
         given = getattr(self, '_parameter_overrides', {})
         for name in DOUBLE_PARAMETERS & given.keys():
             given[name] = self._doubles_from_integers([given[name]])[0]
+        refusals = {}                   # kept once declared (a declaration counts as a change)
         for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
             if name in given:
                 value, expected = given[name], Parameter.Type.from_parameter_value(default)
                 if value.type_ != expected:
-                    raise StartupError(
-                        f'parameter {name} must be of type {expected.name.lower()}, got '
-                        f'{value.value!r} ({value.type_.name.lower()}), {_STARTUP_ORIGIN}')
-                result = self._check_parameters([value])
-                if not result.successful:
-                    raise StartupError(f'parameter {name}: {result.reason}, {_STARTUP_ORIGIN}')
+                    refusals[name] = (f'parameter {name} must be of type '
+                                      f'{expected.name.lower()}, got {value.value!r} '
+                                      f'({value.type_.name.lower()}), {_STARTUP_ORIGIN}')
+                elif not (result := self._check_parameters([value])).successful:
+                    refusals[name] = f'parameter {name}: {result.reason}, {_STARTUP_ORIGIN}'
+                if name in refusals:
+                    self._refuse(given, name, refusals[name])
             self.declare_parameter(name, default,
                                    ParameterDescriptor(description=description, **ranges))
         for name in sorted(name for name in given if not self.has_parameter(name)):
             self.get_logger().warning(f'start-up parameter {name!r} is not a parameter of '
                                       'this node: ignored')
+        self._refusals = refusals
+
+    def _refuse(self, given, name, reason):
+        """Refuse a start-up value: StartupError, or (managed) the default until it is set."""
+        if not self._managed:
+            raise StartupError(reason)
+        self.get_logger().error(reason + '; configure fails until it is set')
+        del given[name]
 
     def make_ready(self):
         """Make every kernel ready, check the bytes, then serve (services, timer): 'ready'."""
+        self._prepare()
+        self._parameter_service = ParameterService(self)
+        self._open()
+        self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
+
+    def _prepare(self):
+        """Make every kernel ready (compiled or loaded), check the bytes written for topics."""
         seconds = precompile.precompile()
         self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
         mismatches = messages.cdr_mismatches()
@@ -208,19 +242,22 @@ class ClimbPlannerNode(Node):
         self._health.notes.update({'kernels': kernels, 'messages': (
             'CDR bytes' if self._as_bytes else 'message objects (' + ', '.join(mismatches)
             + ': bytes not read by this RMW)')})
-        self._parameter_service = ParameterService(self)
-        self.create_service(SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
-                            callback_group=MutuallyExclusiveCallbackGroup())
+
+    def _open(self):
+        """Create ~/plan, ~/reach, ~/envelope and the /diagnostics timer."""
+        self._interfaces = [self.create_service(
+            SetParametersAtomically, '~/plan', self._plan, qos_profile=REQUESTS,
+            callback_group=MutuallyExclusiveCallbackGroup())]
         # The feasibility questions in a group of their own: a map does not hold up a plan.
         questions = MutuallyExclusiveCallbackGroup()
         for name, answer in (('~/reach', self._reach), ('~/envelope', self._map)):
-            self.create_service(SetParametersAtomically, name, answer, qos_profile=REQUESTS,
-                                callback_group=questions)
+            self._interfaces.append(self.create_service(
+                SetParametersAtomically, name, answer, qos_profile=REQUESTS,
+                callback_group=questions))
         # A steady clock: diagnostics go on at 1 Hz under use_sim_time with no /clock too.
-        self.create_timer(DIAGNOSTICS_PERIOD, self._tick,
-                          callback_group=MutuallyExclusiveCallbackGroup(),
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f'ready: {self.resolve_service_name("~/plan")}')
+        self._interfaces.append(self.create_timer(
+            DIAGNOSTICS_PERIOD, self._tick, callback_group=MutuallyExclusiveCallbackGroup(),
+            clock=Clock(clock_type=ClockType.STEADY_TIME)))
 
     def _doubles_from_integers(self, parameter_list):
         """Take an integer given for a double parameter as that double (pre-set callback)."""
@@ -229,8 +266,14 @@ class ClimbPlannerNode(Node):
                 for p in parameter_list]
 
     def _parameters_changed(self, parameter_list):
-        """Count a change of parameters: the next plan reads them again."""
+        """Count a change of parameters: the next plan reads them again.
+
+        A value set for a parameter whose start-up value was refused (managed)
+        lifts that refusal.
+        """
         self._changes += 1
+        for parameter in parameter_list:
+            self._refusals.pop(parameter.name, None)
 
     def _current_settings(self):
         """Return the _Settings of the parameters, read again only after they changed.
@@ -270,11 +313,15 @@ class ClimbPlannerNode(Node):
         return SetParametersResult(successful=True)
 
     @contextlib.contextmanager
-    def _work(self):
-        """Count a callback as running; raise _Closing once ``close`` was called."""
+    def _work(self, request=True):
+        """Count a callback as running; raise _Closing once ``close`` was called.
+
+        A ``request`` also raises _Closing while plans are not served (a
+        managed node that is not active), with the reason to answer.
+        """
         with self._idle:
-            if self._closing:
-                raise _Closing
+            if self._closing or (request and not self._serving):
+                raise _Closing(self._closing_reason())
             self._busy += 1
         try:
             yield
@@ -282,6 +329,19 @@ class ClimbPlannerNode(Node):
             with self._idle:
                 self._busy -= 1
                 self._idle.notify_all()
+
+    def finish(self):
+        """Do what a stopped node does before it is destroyed (a managed one: finalize)."""
+
+    def _closing_reason(self):
+        """Return why a request is refused now: the node stops, or (managed) is not active."""
+        if self._closing:
+            return 'node is shutting down'
+        return f'planner is {self._state()}: plans are served in the active state only'
+
+    def _state(self):
+        """Return the lifecycle state's label ('active' for the unmanaged node)."""
+        return 'active'
 
     @property
     def stopping(self):
@@ -299,8 +359,8 @@ class ClimbPlannerNode(Node):
         try:
             with self._work():
                 return self._plan_now(request, response)
-        except _Closing:
-            return self._answer(response, False, 'node is shutting down')
+        except _Closing as closing:
+            return self._answer(response, False, str(closing))
 
     def _plan_now(self, request, response):
         """Plan; publish only a converged plan; report the outcome on /diagnostics.
@@ -380,8 +440,8 @@ class ClimbPlannerNode(Node):
                     self.get_logger().error(traceback.format_exc())
                     return self._answer(response, False,
                                         f'internal error: {type(error).__name__}: {error}')
-        except _Closing:
-            return self._answer(response, False, 'node is shutting down')
+        except _Closing as closing:
+            return self._answer(response, False, str(closing))
 
     def _record(self, settings, solution, plan, error=None):
         """Note a request's outcome in the health record and publish /diagnostics now.
@@ -395,7 +455,7 @@ class ClimbPlannerNode(Node):
 
     def _tick(self):
         """Publish /diagnostics (timer callback)."""
-        with contextlib.suppress(_Closing), self._work():
+        with contextlib.suppress(_Closing), self._work(request=False):
             self._publish_health()
 
     def _publish_health(self):
@@ -475,6 +535,14 @@ def serve(node, stop):
         wake.trigger()
         spinner.join()
         idle = node.close(STOP_TIMEOUT)
+        if idle:
+            # rclpy 7.1's shutdown skips its wait for the callbacks already handed to its
+            # threads, and destroys the guard condition they trigger when they end ("The
+            # following exception was never retrieved: cannot use Destroyable"). Let them
+            # run out first: each finds the node closed and does nothing.
+            pool = getattr(executor, '_executor', None)
+            if pool is not None:
+                pool.shutdown(wait=True)
         executor.shutdown()
         node.destroy_guard_condition(wake)
     return (1 if failed else 0), idle
@@ -491,7 +559,7 @@ def _abandon_start(node):
     return abandon
 
 
-def main(args=None, signals=None):
+def main(args=None, signals=None, make=None):
     """Run the node until SIGINT or SIGTERM; return the exit status (0 after a signal).
 
     ``signals`` is the ``entry.StopSignals`` the console script installed first
@@ -500,6 +568,10 @@ def main(args=None, signals=None):
     exit status 2, before any compiling); then the kernels, during which a
     stop ends the process at once (``_abandon_start``); then ``make_ready``. A stop
     during the other steps is acted on when the step ends.
+
+    ``make(signals)`` builds a managed node instead (``managed``): it spins
+    from its start, its transitions make it ready, and a stop takes it to
+    finalized (``finish``) before it is destroyed.
     """
     if signals is None:
         signals = StopSignals()
@@ -512,18 +584,21 @@ def main(args=None, signals=None):
     try:
         try:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-            node = ClimbPlannerNode()
+            node = ClimbPlannerNode() if make is None else make(signals)
         except (StartupError, ParameterException, InvalidQosOverridesError,
                 _rclpy.RCLError) as error:
             rclpy.logging.get_logger('climb_planner').fatal(
                 'start refused: ' + ' '.join(str(error).split()))
             return EXIT_INVALID_PARAMETER
-        if signals.phase(_abandon_start(node)):
-            precompile.precompile()
-        if not signals.phase(None):
-            return 0
-        node.make_ready()
+        if make is None:
+            if signals.phase(_abandon_start(node)):
+                precompile.precompile()
+            if not signals.phase(None):
+                return 0
+            node.make_ready()
         status, idle = serve(node, signals)
+        if idle:
+            node.finish()
     finally:
         if node is not None:
             if not idle:

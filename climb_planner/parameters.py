@@ -4,13 +4,35 @@
 params file, launch) or at runtime (``ros2 param set``): the node applies it
 in both places. Defaults are ``inputs.DEFAULTS`` and the paper's aircraft.
 No rclpy here but its message types.
+
+Every double parameter declares the range of its rule, so that ``ros2 param
+describe`` and rqt_reconfigure show it. ROS ranges are closed; the bounds are
+the rules' exact edges among doubles: ``> 0`` starts at the least positive
+double (5e-324), ``finite`` spans +-1.7976931348623157e308, and
+``0 <= accuracy < 1`` is [0, 1] with 1 itself refused by the rule (the
+description says so). rclpy applies a range before the node's own check, so
+a value outside it is refused with rclpy's "out of range" reason.
 """
 
-from rcl_interfaces.msg import IntegerRange
+import sys
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 
 from . import rules
 from .inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
 from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
+
+_LARGEST = sys.float_info.max
+_SMALLEST = 5e-324                  # the least positive double: x > 0 <=> x >= _SMALLEST
+
+
+def _doubles(low, high):
+    """Descriptor fields of a double parameter in [low, high]."""
+    return {'floating_point_range': [FloatingPointRange(from_value=low, to_value=high,
+                                                        step=0.0)]}
+
+
+_FINITE, _POSITIVE = _doubles(-_LARGEST, _LARGEST), _doubles(_SMALLEST, _LARGEST)
 
 #: The solver settings a request may override (``solve_climb`` keywords): what each
 #: is and its range; the defaults are ``inputs.DEFAULTS``.
@@ -19,18 +41,18 @@ _SOLVER_SETTINGS = {
               {'integer_range': [IntegerRange(from_value=2, to_value=MAX_NODES, step=1)]}),
     'accuracy': ('0: plan on nodes steps; otherwise the largest error against the exact climb '
                  'a plan may have (max-norm relative to 1 + max|state|, as error_estimate): '
-                 'the planner chooses the steps; 0 <= accuracy < 1', {}),
+                 'the planner chooses the steps; 0 <= accuracy < 1', _doubles(0.0, 1.0)),
     'tolerance': ("largest distance of a plan from the discrete problem's solution (the Newton "
                   'update), in max-norm relative to 1 + max|state|, at which it has converged '
-                  '(together with residual_tolerance); > 0', {}),
+                  '(together with residual_tolerance); > 0', _POSITIVE),
     'residual_tolerance': ('largest discrete residual u(n+1) - Phi(u(n)), in max-norm relative '
                            'to 1 + max|state|, at which a plan has converged (together with '
-                           'tolerance); > 0', {}),
+                           'tolerance); > 0', _POSITIVE),
     'max_iterations': ("Newton iterations allowed per grid (the plan's and each coarse one)",
                        {'integer_range': [IntegerRange(from_value=1, to_value=MAX_ITERATIONS_CAP,
                                                        step=1)]}),
-    'initial_altitude': ('h(0) [ft] when a request does not give it; finite', {}),
-    'initial_x': ('x(0) [ft] when a request does not give it; finite', {}),
+    'initial_altitude': ('h(0) [ft] when a request does not give it; finite', _FINITE),
+    'initial_x': ('x(0) [ft] when a request does not give it; finite', _FINITE),
     'scheme': ("time stepping: 'euler' (the paper's, first order), 'rk4' (fourth order; "
                "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", {}),
     'climb': ('which of the two climbs to a target below the highest reachable altitude: '
@@ -40,8 +62,10 @@ _SOLVER_SETTINGS = {
 SOLVER_PARAMETERS = {name: (DEFAULTS[name], *rest) for name, rest in _SOLVER_SETTINGS.items()}
 #: The aircraft model's constants, as parameters ``aircraft.<name>`` (paper defaults).
 AIRCRAFT_PREFIX = 'aircraft.'
-AIRCRAFT_PARAMETERS = {AIRCRAFT_PREFIX + name: (float(value), AIRCRAFT_DESCRIPTIONS[name], {})
-                       for name, value in PAPER_AIRCRAFT.as_dict().items()}
+AIRCRAFT_PARAMETERS = {
+    AIRCRAFT_PREFIX + name: (float(value), AIRCRAFT_DESCRIPTIONS[name],
+                             _POSITIVE if name in AircraftParameters.POSITIVE else _FINITE)
+    for name, value in PAPER_AIRCRAFT.as_dict().items()}
 #: Parameters of the node's outputs.
 OUTPUT_PARAMETERS = {
     'frame_id': ('map', 'header.frame_id of ~/path and its poses (positions in metres); '

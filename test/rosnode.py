@@ -34,6 +34,14 @@ def node_command(*ros_args, program=None):
     return program + (['--ros-args', *ros_args] if ros_args else [])
 
 
+def lifecycle_command():
+    """Return the managed planner: its console script, or ``python -c`` calling its entry."""
+    script = shutil.which('climb_planner_lifecycle_node')
+    return [script] if script else [
+        sys.executable, '-c', 'import sys; from climb_planner.entry import lifecycle_node; '
+        'sys.exit(lifecycle_node())']
+
+
 def tool_command():
     """Return the ``climb_planner`` command line tool: its console script, or ``python -m``."""
     script = shutil.which('climb_planner')

@@ -239,7 +239,9 @@ def test_aircraft_parameters_move_the_answer(planner):
         # More wing area, more drag: the climb ends slower than before.
         assert float(after['V']) < float(before['V'])
         refused = tester.set_parameter(raw_parameter('aircraft.mass', DOUBLE, double_value=-1.0))
-        assert not refused.successful and 'aircraft.mass must be > 0' in refused.reason
+        # rclpy applies the declared range (the rule's edges) before the node's check.
+        assert not refused.successful and 'aircraft.mass out of range' in refused.reason
+        assert 'Min: 5e-324' in refused.reason
         assert tester.get_parameter('aircraft.mass').double_value == 264000.0
     finally:
         tester.set_parameter(raw_parameter('aircraft.wing_area', DOUBLE, double_value=area))

@@ -1,0 +1,123 @@
+"""The managed planner (``climb_planner_lifecycle_node``) through lifecycle_msgs services.
+
+What ``ros2 lifecycle set`` and nav2's lifecycle_manager call: ~/change_state
+and ~/get_state, here with rclpy clients. The node runs as its own process;
+every wait blocks on an answer or on the node's own lines.
+"""
+
+import signal
+
+from climb_planner import messages, solve_climb
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+import numpy as np
+import pytest
+from rosnode import DOUBLE, lifecycle_command, PAPER, PlannerClient, PlannerProcess
+from rosnode import raw_parameter
+
+
+class Managed:
+    """A managed planner process and a test node that drives its lifecycle."""
+
+    def __init__(self, *ros_args):
+        self.process = PlannerProcess(*ros_args, program=lifecycle_command())
+        self.tester = PlannerClient()
+        node = self.tester.node
+        self.get = node.create_client(GetState, '/climb_planner/get_state')
+        self.change = node.create_client(ChangeState, '/climb_planner/change_state')
+        assert self.get.wait_for_service(timeout_sec=60.0), self.process.output()
+        # The parameter services answer from the start, before any transition.
+        assert self.tester.parameters.wait_for_services(timeout_sec=60.0)
+
+    def state(self):
+        return self.tester.wait(self.get.call_async(GetState.Request())).current_state.label
+
+    def transition(self, label):
+        request = ChangeState.Request(transition=Transition(label=label))
+        return self.tester.wait(self.change.call_async(request), timeout=300.0).success
+
+    def close(self):
+        self.process.stop()
+        self.tester.close()
+
+
+@pytest.fixture
+def managed(ros):
+    planner = Managed()
+    yield planner
+    planner.close()
+
+
+def test_a_plan_is_served_in_the_active_state_only(managed):
+    tester = managed.tester
+    assert managed.state() == 'unconfigured'
+    assert tester.get_parameter('nodes').integer_value == 10000
+    assert managed.transition('configure') and managed.state() == 'inactive'
+    assert tester.client.wait_for_service(timeout_sec=30.0)
+    refused = tester.plan(PAPER)
+    assert not refused.successful and 'planner is inactive' in refused.reason
+    assert managed.transition('activate') and managed.state() == 'active'
+    assert managed.process.wait_for_output('ready: /climb_planner/plan')
+    result = tester.plan(PAPER)
+    assert result.successful, result.reason
+    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+                                         for m in tester.trajectories))
+    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    published = messages.solution_from_messages(result.reason, trajectory)
+    np.testing.assert_array_equal(published.gamma, solve_climb(**PAPER).gamma)
+    # Nothing was published for the refused request: the only trajectory is plan 1's.
+    assert messages.parse_reason(result.reason)['plan'] == '1'
+    assert managed.transition('deactivate') and managed.state() == 'inactive'
+    assert 'planner is inactive' in tester.plan(PAPER).reason
+    assert managed.transition('cleanup') and managed.state() == 'unconfigured'
+    assert 'planner is unconfigured' in tester.plan(PAPER).reason
+    # Configured and active again: it plans again (the kernels are ready already).
+    assert managed.transition('configure') and managed.transition('activate')
+    again = tester.plan(PAPER)
+    assert again.successful and messages.parse_reason(again.reason)['plan'] == '2'
+    assert managed.transition('shutdown') and managed.state() == 'finalized'
+    assert 'planner is finalized' in tester.plan(PAPER).reason
+    status, _, err = managed.process.signal(signal.SIGTERM)
+    assert status == 0 and 'Traceback' not in err and 'exception' not in err, err
+
+
+def test_a_transition_that_does_not_exist_is_refused(managed):
+    assert not managed.transition('activate')       # unconfigured: no activate
+    assert managed.state() == 'unconfigured'
+
+
+def test_a_refused_start_up_value_fails_configure_until_it_is_set(ros):
+    planner = Managed('-p', 'tolerance:=-1.0')
+    try:
+        assert planner.state() == 'unconfigured'
+        assert planner.process.wait_for_output('parameter tolerance: tolerance must be > 0')
+        assert not planner.transition('configure') and planner.state() == 'unconfigured'
+        _, err = planner.process.output()
+        assert 'configure failed: parameter tolerance' in err, err
+        # The default stands meanwhile; a good value lifts the refusal.
+        assert planner.tester.get_parameter('tolerance').double_value == 1e-10
+        assert planner.tester.set_parameter(raw_parameter('tolerance', DOUBLE,
+                                                          double_value=1e-9)).successful
+        assert planner.transition('configure') and planner.state() == 'inactive'
+    finally:
+        planner.close()
+
+
+@pytest.mark.parametrize('steps, number', [
+    ((), signal.SIGINT),
+    (('configure',), signal.SIGTERM),
+    (('configure', 'activate'), signal.SIGINT),
+    (('configure', 'activate'), signal.SIGTERM),
+    (('configure', 'activate', 'shutdown'), signal.SIGINT),
+])
+def test_a_stop_in_any_state_exits_0(ros, steps, number):
+    planner = Managed()
+    try:
+        for step in steps:
+            assert planner.transition(step), step
+        if 'activate' in steps and 'shutdown' not in steps:
+            assert planner.tester.plan(PAPER).successful
+        status, out, err = planner.process.signal(number)
+        assert status == 0 and 'Traceback' not in err and 'exception' not in err, err
+    finally:
+        planner.close()
