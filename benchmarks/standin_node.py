@@ -30,7 +30,7 @@ class StandIn(node.ClimbPlannerNode):
         plan = solve_climb(**PAPER)
         stamp = Time(sec=1)
         poses = self.get_parameter('path_max_poses').value
-        self._messages = (messages.trajectory_bytes(plan),
+        self._messages = (messages.trajectory_bytes(plan, 1),
                           messages.path_bytes(plan, stamp, 'map', poses))
         self._reason = messages.plan_reason(
             1, stamp, plan).replace(f'solve_time_s={plan.solve_time_s!r}', SOLVE_TIME)

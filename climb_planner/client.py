@@ -1,15 +1,20 @@
-"""Call a running climb_planner node as any other ROS 2 node would (``climb_planner call``)."""
+"""Call a running climb_planner node as any other ROS 2 node would: PlannerClient, call_planner."""
 
+import collections
 import os
+import threading
 import time
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from . import messages
+from .feasibility import envelope_arrays, parse_reach
 from .node import LATCHED, REQUESTS
 
 
@@ -87,8 +92,211 @@ def wait_until_answering(executor, client, timeout):
     return False
 
 
+class PlannerClient:
+    """A client of a running planner inside an application's own node.
+
+    It uses the application's node and whatever executor spins it, and never
+    calls ``rclpy.init`` or ``rclpy.shutdown``. ``plan_async`` returns an
+    rclpy Future that completes with the ClimbSolution once the answer *and*
+    the plan's own ``~/trajectory`` (the one whose ``plan=<number>``
+    dimension is the number the answer reports) have arrived, or with a
+    CallError. ``plan``, ``reach`` and ``envelope`` block: when the node is in
+    an executor (spinning in another thread), they wait for it; when it is in
+    none, they spin it themselves, in an executor of their own, until done.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The application's node; its clients and subscriptions are created on it.
+    planner : str
+        Fully qualified name of the planner node.
+    """
+
+    #: Trajectories kept until their answer arrives (a trajectory is published first).
+    KEPT = 4
+
+    def __init__(self, node, planner='/climb_planner'):
+        self.node = node
+        self.planner = planner
+        self._clients = {name: node.create_client(SetParametersAtomically, f'{planner}/{name}',
+                                                  qos_profile=REQUESTS)
+                         for name in ('plan', 'reach', 'envelope')}
+        self._lock = threading.Lock()
+        self._received = collections.OrderedDict()     # plan number -> trajectory bytes
+        self._waiting = {}                              # plan number -> (reason, Future)
+        self._maps = []                                 # ~/envelope messages not yet taken
+        self._answering = set()                         # services that answered this client
+        # Raw: the CDR bytes as they come, read by numpy (messages.trajectory_arrays).
+        # Deeper than the planner's 1: a plan that follows ours cannot push ours out.
+        deep = QoSProfile(depth=self.KEPT, history=LATCHED.history,
+                          reliability=LATCHED.reliability, durability=LATCHED.durability)
+        self._subscriptions = [
+            node.create_subscription(Float64MultiArray, f'{planner}/trajectory',
+                                     self._trajectory, deep, raw=True),
+            node.create_subscription(Float64MultiArray, f'{planner}/envelope',
+                                     self._maps.append, deep)]
+
+    def destroy(self):
+        """Destroy the clients and subscriptions this client made on the node."""
+        for client in self._clients.values():
+            self.node.destroy_client(client)
+        for subscription in self._subscriptions:
+            self.node.destroy_subscription(subscription)
+
+    def wait_for_planner(self, timeout=30.0):
+        """Block until the planner's services answer this client; False after ``timeout`` s."""
+        return all(self._wait_answering(name, timeout) for name in self._clients)
+
+    def plan_async(self, target_altitude=None, initial_speed=None, horizon=None, **fields):
+        """Request a plan; return a Future of its ClimbSolution (or a CallError).
+
+        target_altitude [ft], initial_speed [ft/s], horizon [s]; ``fields`` are
+        the other request fields (``messages.REQUEST_FIELDS``: initial_altitude
+        [ft], nodes, accuracy, scheme, climb, ...). A field left None is not
+        sent (the planner refuses a request without a required one, naming
+        it). Call ``wait_for_planner`` once first: a request sent before the
+        planner has matched this client's response reader can go unanswered.
+        """
+        given = {'target_altitude': target_altitude, 'initial_speed': initial_speed,
+                 'horizon': horizon}
+        inputs = {**{name: value for name, value in given.items() if value is not None},
+                  **fields}
+        result = Future()
+        answer = self._clients['plan'].call_async(plan_request(inputs))
+        answer.add_done_callback(lambda done: self._answered(done.result().result, result))
+        return result
+
+    def plan(self, target_altitude=None, initial_speed=None, horizon=None, *, timeout=30.0,
+             **fields):
+        """Request a plan and wait for it; return the ClimbSolution or raise CallError.
+
+        ``timeout`` [s] bounds the wait for the service, the answer and the
+        trajectory together.
+        """
+        deadline = time.monotonic() + timeout
+        self._require('plan', timeout)
+        future = self.plan_async(target_altitude, initial_speed, horizon, **fields)
+        return self._outcome(future, deadline - time.monotonic(), 'plan')
+
+    def reach(self, initial_speed, *, timeout=30.0, **fields):
+        """Ask ~/reach about the band (horizon=) and/or the shortest horizon (target_altitude=).
+
+        Returns its parsed answer, ``{'band': {...}, 'shortest': {...}}``
+        (``feasibility.parse_reach``).
+        """
+        reason = self._question('reach', {'initial_speed': initial_speed, **fields}, timeout)
+        return parse_reach(reason)
+
+    def envelope(self, speeds, horizons, *, timeout=120.0, **fields):
+        """Ask ~/envelope; return (speeds [ft/s], horizons [s], highest [ft], S lists of H).
+
+        The map is the one the planner published latched on ~/envelope for this
+        request (its axes are the ones asked for).
+        """
+        with self._lock:
+            self._maps.clear()
+        deadline = time.monotonic() + timeout
+        self._question('envelope', {'speeds': list(speeds), 'horizons': list(horizons),
+                                    **fields}, timeout)
+        wanted = ([float(v) for v in speeds], [float(v) for v in horizons])
+
+        def found():
+            return next((arrays for arrays in map(envelope_arrays, list(self._maps))
+                         if (arrays[0], arrays[1]) == wanted), None)
+        if not self._spin(lambda: found() is not None, deadline - time.monotonic()):
+            raise CallError(f'no matching {self.planner}/envelope within {timeout:g} s')
+        return found()
+
+    def _trajectory(self, message):
+        """Keep a trajectory (subscription callback); complete the plan waiting for it."""
+        number = messages.trajectory_plan(message)
+        with self._lock:
+            waiting = self._waiting.pop(number, None)
+            if waiting is None:
+                self._received[number] = message
+                while len(self._received) > self.KEPT:
+                    self._received.popitem(last=False)
+        if waiting is not None:
+            reason, result = waiting
+            result.set_result(messages.solution_from_messages(reason, message))
+
+    def _answered(self, answer, result):
+        """Complete ``result`` with the plan, now or when its trajectory comes; or fail it."""
+        if not answer.successful:
+            result.set_exception(CallError.refused(answer.reason))
+            return
+        number = int(messages.parse_reason(answer.reason)['plan'])
+        with self._lock:
+            message = self._received.pop(number, None)
+            if message is None:
+                self._waiting[number] = (answer.reason, result)
+        if message is not None:
+            result.set_result(messages.solution_from_messages(answer.reason, message))
+
+    def _question(self, name, inputs, timeout):
+        """Call ~/<name> with ``inputs`` and wait; return the reason or raise CallError."""
+        deadline = time.monotonic() + timeout
+        self._require(name, timeout)
+        future = self._clients[name].call_async(plan_request(inputs))
+        answer = self._outcome(future, deadline - time.monotonic(), name).result
+        if not answer.successful:
+            raise CallError.refused(answer.reason)
+        return answer.reason
+
+    def _require(self, name, timeout):
+        if not self._wait_answering(name, timeout):
+            raise CallError(f'service {self.planner}/{name} not available after {timeout:g} s')
+
+    def _wait_answering(self, name, timeout):
+        """Probe ~/<name> with empty requests until one is answered (``wait_until_answering``)."""
+        if name in self._answering:
+            return True
+        client, deadline = self._clients[name], time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if client.service_is_ready():
+                probe = client.call_async(SetParametersAtomically.Request())
+                if self._spin(probe.done, min(1.0, deadline - time.monotonic())):
+                    self._answering.add(name)
+                    return True
+            else:
+                self._spin(client.service_is_ready, min(0.1, deadline - time.monotonic()))
+        return False
+
+    def _outcome(self, future, timeout, name):
+        """Wait for ``future``; return its result, or raise its CallError or a timeout's."""
+        if not self._spin(future.done, timeout):
+            future.cancel()
+            raise CallError(f'no answer from {self.planner}/{name} in time')
+        return future.result()
+
+    def _spin(self, done, timeout):
+        """Let callbacks run until ``done()`` or ``timeout`` s; return ``done()``.
+
+        A node in an executor is spun by it (in another thread): this waits.
+        A node in none is spun here, by an executor of this call's own.
+        """
+        deadline = time.monotonic() + max(0.0, timeout)
+        if self.node.executor is not None:
+            while not done() and time.monotonic() < deadline:
+                time.sleep(0.005)
+            return done()
+        executor = SingleThreadedExecutor(context=self.node.context)
+        executor.add_node(self.node)
+        try:
+            while not done() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+        finally:
+            executor.remove_node(self.node)
+            self.node.executor = None
+            executor.shutdown()
+        return done()
+
+
 def call_planner(inputs, node='/climb_planner', timeout=30.0):
     """Plan through a node's ~/plan service and wait for the matching ~/trajectory.
+
+    A process of its own: rclpy is initialised here and shut down after (for
+    a node of an application's own, use PlannerClient).
 
     Parameters
     ----------
@@ -110,34 +318,8 @@ def call_planner(inputs, node='/climb_planner', timeout=30.0):
     """
     rclpy.init(args=[])
     client_node = rclpy.create_node(f'climb_planner_call_{os.getpid()}')
-    executor = SingleThreadedExecutor()
-    executor.add_node(client_node)
     try:
-        received = []
-        # Raw: the CDR bytes as they come, read by numpy (messages.trajectory_arrays).
-        client_node.create_subscription(Float64MultiArray, f'{node}/trajectory',
-                                        received.append, LATCHED, raw=True)
-        client = client_node.create_client(SetParametersAtomically, f'{node}/plan',
-                                           qos_profile=REQUESTS)
-        deadline = time.monotonic() + timeout
-        if not wait_until_answering(executor, client, timeout):
-            raise CallError(f'service {node}/plan not available after {timeout:g} s')
-        future = client.call_async(plan_request(inputs))
-        executor.spin_until_future_complete(future,
-                                            timeout_sec=max(0.0, deadline - time.monotonic()))
-        if not future.done():
-            raise CallError(f'no response from {node}/plan within {timeout:g} s')
-        result = future.result().result
-        if not result.successful:
-            raise CallError.refused(result.reason)
-        while time.monotonic() < deadline:
-            for message in received:
-                if messages.matches(result.reason, message):
-                    return messages.solution_from_messages(result.reason, message)
-            executor.spin_once(timeout_sec=0.05)
-        raise CallError(f'planned ({result.reason}) but no matching {node}/trajectory '
-                        f'within {timeout:g} s')
+        return PlannerClient(client_node, node).plan(timeout=timeout, **inputs)
     finally:
-        executor.shutdown()         # stop spinning before the node goes
         client_node.destroy_node()
         rclpy.try_shutdown()

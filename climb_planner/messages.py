@@ -36,6 +36,8 @@ from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
+#: The label of ~/trajectory's third dimension (size 1): the plan's number follows it.
+PLAN_LABEL = 'plan='
 
 #: The ~/plan request fields: name -> kind (solver.REQUIRED_INPUTS are required).
 REQUEST_FIELDS = {
@@ -180,21 +182,28 @@ def parse_plan_request(parameters):
     return parse_request(parameters, REQUEST_FIELDS, REQUIRED_INPUTS, check_input, FIELD_UNITS)
 
 
-def _trajectory_layout(solution):
-    """Return the ~/trajectory dims (label, size, stride) and rows of a ClimbSolution."""
+def _trajectory_layout(solution, plan):
+    """Return the ~/trajectory dims (label, size, stride) and rows of a ClimbSolution.
+
+    A plan number adds a third dimension of size 1 labelled ``plan=<number>``:
+    it changes no index (its stride is 1), and tells a subscriber which plan
+    the message is (the number ``reason`` reports).
+    """
     samples = len(solution.t)
-    return (((TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples)),
-            [solution.t] + [getattr(solution, name) for name in STATE_NAMES])
+    dims = ((TRAJECTORY_LABEL, 5, 5 * samples), (SAMPLE_LABEL, samples, samples))
+    if plan is not None:
+        dims += ((f'{PLAN_LABEL}{plan}', 1, 1),)
+    return dims, [solution.t] + [getattr(solution, name) for name in STATE_NAMES]
 
 
-def trajectory_bytes(solution):
+def trajectory_bytes(solution, plan=None):
     """Return t, h, gamma, V, x of a ClimbSolution as a CDR Float64MultiArray (module doc)."""
-    return cdr.float64_multi_array(*_trajectory_layout(solution))
+    return cdr.float64_multi_array(*_trajectory_layout(solution, plan))
 
 
-def trajectory_message(solution):
+def trajectory_message(solution, plan=None):
     """Return what ``trajectory_bytes`` writes as a Float64MultiArray object."""
-    dims, rows = _trajectory_layout(solution)
+    dims, rows = _trajectory_layout(solution, plan)
     message = Float64MultiArray()
     message.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
                           for label, size, stride in dims]
@@ -215,10 +224,29 @@ def trajectory_arrays(message):
     else:
         dims = [(d.label, d.size, d.stride) for d in message.layout.dim]
         data_offset, data = message.layout.data_offset, np.asarray(message.data, dtype=float)
-    if (len(dims) != 2 or dims[0][:2] != (TRAJECTORY_LABEL, 5) or dims[1][0] != SAMPLE_LABEL
-            or data_offset != 0 or len(data) != 5 * dims[1][1]):
+    if (len(dims) not in (2, 3) or dims[0][:2] != (TRAJECTORY_LABEL, 5)
+            or dims[1][0] != SAMPLE_LABEL or data_offset != 0 or len(data) != 5 * dims[1][1]
+            or len(dims) == 3 and _plan_number(dims[2]) is None):
         raise ValueError('not a climb_planner trajectory layout')
     return dict(zip(('t',) + STATE_NAMES, data.reshape(5, dims[1][1])))
+
+
+def _plan_number(dim):
+    """Return the plan number of a ``plan=<number>`` dimension (label, size, stride), or None."""
+    label, size, stride = dim
+    number = label[len(PLAN_LABEL):]
+    if label.startswith(PLAN_LABEL) and number.isdigit() and size == stride == 1:
+        return int(number)
+    return None
+
+
+def trajectory_plan(message):
+    """Return the plan number a ~/trajectory message (object or CDR bytes) carries, or None."""
+    if isinstance(message, bytes):
+        dims = cdr.read_float64_multi_array(message)[0]
+    else:
+        dims = [(d.label, d.size, d.stride) for d in message.layout.dim]
+    return _plan_number(dims[2]) if len(dims) == 3 else None
 
 
 def _path_poses(solution, stamp, max_poses):
@@ -348,14 +376,11 @@ def solution_from_messages(reason, trajectory):
 
 
 def matches(reason, trajectory):
-    """Tell whether ``trajectory`` is the plan ``reason`` reports (same final state)."""
-    fields = parse_reason(reason)
+    """Tell whether ``trajectory`` is the plan ``reason`` reports (the same plan number)."""
     try:
-        arrays = trajectory_arrays(trajectory)
-    except ValueError:
+        return trajectory_plan(trajectory) == int(parse_reason(reason)['plan'])
+    except (ValueError, KeyError):
         return False
-    return (len(arrays['t']) == int(fields['nodes']) + 1
-            and all(float(fields[name]) == arrays[name][-1] for name in ('gamma', 'V', 'x')))
 
 
 class PlannerHealth:
@@ -456,7 +481,7 @@ def cdr_mismatches():
     stamp = Time(sec=1_700_000_001, nanosec=999_999_937)
     statuses = [(1, '/ns/planner: planner', 'hauteur atteinte \u2713', '/ns/planner',
                  [('\u0394h [ft]', '3.5'), ('k', '')])]
-    pairs = {'~/trajectory': (trajectory_bytes(sample), trajectory_message(sample)),
+    pairs = {'~/trajectory': (trajectory_bytes(sample, 1), trajectory_message(sample, 1)),
              '~/path': (path_bytes(sample, stamp, 'carte_\u00e9', 2),
                         path_message(sample, stamp, 'carte_\u00e9', 2)),
              '/diagnostics': (diagnostics_bytes(stamp, statuses),

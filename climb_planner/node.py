@@ -388,11 +388,11 @@ class ClimbPlannerNode(Node):
                 return self._answer(response, False, messages.failure_reason(solution))
             stamp = self.get_clock().now().to_msg()
             if self._as_bytes:
-                trajectory = messages.trajectory_bytes(solution)
+                trajectory = messages.trajectory_bytes(solution, self._plans + 1)
                 path = messages.path_bytes(solution, stamp, current.frame_id,
                                            current.path_max_poses)
             else:
-                trajectory = messages.trajectory_message(solution)
+                trajectory = messages.trajectory_message(solution, self._plans + 1)
                 path = messages.path_message(solution, stamp, current.frame_id,
                                              current.path_max_poses)
         except messages.RequestError as error:

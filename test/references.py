@@ -354,14 +354,19 @@ def runge_kutta_shooting(target, v0, horizon, nodes, tableau, h0=0.0, x0=0.0, cl
         climb)
 
 
-def trajectory_message(t, h, gamma, v, x):
-    """Build the ~/trajectory contract as a Python Float64MultiArray, field by field."""
+def trajectory_message(t, h, gamma, v, x, plan=None):
+    """Build the ~/trajectory contract as a Python Float64MultiArray, field by field.
+
+    With a plan number, the third dimension {label: 'plan=<number>', size: 1, stride: 1}.
+    """
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
     samples = len(t)
     message = Float64MultiArray()
     message.layout.dim = [
         MultiArrayDimension(label='t,h,gamma,V,x', size=5, stride=5 * samples),
         MultiArrayDimension(label='sample', size=samples, stride=samples)]
+    if plan is not None:
+        message.layout.dim.append(MultiArrayDimension(label=f'plan={plan}', size=1, stride=1))
     message.layout.data_offset = 0
     message.data = [float(value) for row in (t, h, gamma, v, x) for value in row]
     return message

@@ -82,9 +82,9 @@ def test_bad_speed_values_are_refused(value):
                                      PAPER_REQUEST[2]])
 
 
-def trajectory(solution):
+def trajectory(solution, plan=None):
     """Return the node's ~/trajectory bytes of ``solution`` read back as a message object."""
-    return deserialize_message(messages.trajectory_bytes(solution), Float64MultiArray)
+    return deserialize_message(messages.trajectory_bytes(solution, plan), Float64MultiArray)
 
 
 def path(solution, stamp, frame_id, max_poses):
@@ -161,13 +161,16 @@ def test_reason_round_trip_and_matching(solution):
     assert int(fields['iterations']) == solution.iterations
     assert float(fields['gamma']) == solution.gamma[-1]
     assert float(fields['x']) == solution.x[-1]
-    for message in (trajectory(solution), messages.trajectory_bytes(solution)):
-        assert messages.matches(reason, message)
+    for message in (trajectory(solution, 7), messages.trajectory_bytes(solution, 7)):
+        assert messages.matches(reason, message) and messages.trajectory_plan(message) == 7
         rebuilt = messages.solution_from_messages(reason, message)
         np.testing.assert_array_equal(rebuilt.h, solution.h)
         assert rebuilt.converged and rebuilt.iterations == solution.iterations
-    other = solve_climb(30000.0, 960.0, 40.0, nodes=2500)
-    assert not messages.matches(reason, messages.trajectory_bytes(other))
+    # The plan number tells, not the values: the same plan under another number does not match.
+    for number in (None, 6, 70):
+        assert not messages.matches(reason, messages.trajectory_bytes(solution, number))
+    third = trajectory(solution, 7).layout.dim[2]
+    assert (third.label, third.size, third.stride) == ('plan=7', 1, 1)
 
 
 def value(**fields):
@@ -250,10 +253,11 @@ def assert_same_cdr(ours, reference):
 
 
 @pytest.mark.parametrize('samples', [3, 4, 8, 1001, 100_001])
-def test_trajectory_bytes_are_what_rclpy_serialises(samples):
+@pytest.mark.parametrize('plan', [None, 1, 123456789])
+def test_trajectory_bytes_are_what_rclpy_serialises(samples, plan):
     s = synthetic(samples)
-    reference = references.trajectory_message(s.t, s.h, s.gamma, s.V, s.x)
-    assert_same_cdr(messages.trajectory_bytes(s), reference)
+    reference = references.trajectory_message(s.t, s.h, s.gamma, s.V, s.x, plan)
+    assert_same_cdr(messages.trajectory_bytes(s, plan), reference)
 
 
 @pytest.mark.parametrize('frame_length', range(1, 41))
@@ -355,7 +359,7 @@ def test_the_bytes_self_check_passes_here_and_catches_a_wrong_layout(monkeypatch
     assert messages.cdr_mismatches() == []
     right = messages.trajectory_bytes
     monkeypatch.setattr(messages, 'trajectory_bytes',
-                        lambda solution: b'\x00\x00' + right(solution)[2:])     # big-endian
+                        lambda solution, plan: b'\x00\x00' + right(solution, plan)[2:])
     assert messages.cdr_mismatches() == ['~/trajectory']
 
 

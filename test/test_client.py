@@ -1,0 +1,113 @@
+"""PlannerClient inside a process that owns rclpy: the app's node, its executor, its context.
+
+The planner runs as its own process; this test process is the application:
+rclpy is initialised once for the module (``ros``), the client lives on the
+app's node, and after every call the context is still the app's, usable.
+"""
+
+import threading
+
+from climb_planner import envelope, reachable_band, solve_climb
+from climb_planner.client import CallError, PlannerClient
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rosnode import PAPER, PlannerProcess
+from std_msgs.msg import String
+
+FIELDS = ('t', 'h', 'gamma', 'V', 'x')
+
+
+@pytest.fixture(scope='module')
+def planner(ros):
+    process = PlannerProcess()
+    yield process
+    process.stop()
+
+
+@pytest.fixture
+def app(planner):
+    """Yield the application's node, in no executor."""
+    node = rclpy.create_node('climb_app')
+    yield node
+    node.destroy_node()
+    assert rclpy.ok()               # nothing shut the app's context down
+
+
+def same_plan(result, expected):
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(result, name), getattr(expected, name))
+    for name in ('converged', 'status', 'iterations', 'residual', 'update', 'error_estimate',
+                 'nodes', 'scheme', 'climb', 'other_climb_gamma0'):
+        assert getattr(result, name) == getattr(expected, name), name
+
+
+def test_plan_spins_a_node_in_no_executor_and_leaves_the_context_usable(app):
+    client = PlannerClient(app)
+    assert client.wait_for_planner(timeout=120.0)
+    result = client.plan(**PAPER, timeout=60.0)
+    same_plan(result, solve_climb(**PAPER))
+    steep = client.plan(**PAPER, climb='steep', nodes=2000)
+    same_plan(steep, solve_climb(**PAPER, climb='steep', nodes=2000))
+    assert app.executor is None     # the client's own executor is gone again
+    # The app goes on with its node and context.
+    publisher = app.create_publisher(String, 'still_mine', 1)
+    publisher.publish(String(data='ok'))
+    client.destroy()
+
+
+def test_plans_in_flight_together_each_get_their_own_trajectory(app):
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(app)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        client = PlannerClient(app)
+        assert client.wait_for_planner(timeout=120.0)
+        targets = [33000.0, 34000.0, 35000.0, 36000.0]
+        futures = [client.plan_async(target, 960.0, 40.0, nodes=3000) for target in targets]
+        done = threading.Event()
+        remaining = [len(futures)]
+
+        def count(_):
+            remaining[0] -= 1
+            if remaining[0] == 0:
+                done.set()
+        for future in futures:
+            future.add_done_callback(count)
+        assert done.wait(timeout=120.0)
+        for target, future in zip(targets, futures):
+            same_plan(future.result(), solve_climb(target, 960.0, 40.0, nodes=3000))
+        # The blocking calls wait for the app's executor instead of spinning the node.
+        band = client.reach(960.0, horizon=40.0)['band']
+        expected = reachable_band(960.0, 40.0)
+        assert band['highest'] == expected.highest and band['gamma0'] == expected.gamma0
+        speeds, horizons, highest = client.envelope([800.0, 960.0], [30.0, 40.0, 50.0])
+        reference = envelope([800.0, 960.0], [30.0, 40.0, 50.0])
+        assert (speeds, horizons) == ([800.0, 960.0], [30.0, 40.0, 50.0])
+        np.testing.assert_array_equal(np.array(highest), reference.highest)
+        client.destroy()
+    finally:
+        executor.shutdown()
+        spinner.join(timeout=10.0)
+        executor.remove_node(app)
+
+
+@pytest.mark.parametrize('fields, kind, text', [
+    ({'initial_speed': -960.0}, 'invalid', 'initial_speed must be > 0'),
+    ({'horizon': None}, 'invalid', 'horizon'),
+    ({'target_altitude': 90000.0}, 'failed', 'unreachable'),
+])
+def test_a_refused_plan_raises_call_error(app, fields, kind, text):
+    client = PlannerClient(app)
+    with pytest.raises(CallError) as raised:
+        client.plan(**{**PAPER, **fields}, timeout=60.0)
+    assert raised.value.kind == kind and text in str(raised.value)
+    client.destroy()
+
+
+def test_no_planner_is_a_call_error_in_time(app):
+    client = PlannerClient(app, planner='/nobody_here')
+    with pytest.raises(CallError, match='not available'):
+        client.plan(**PAPER, timeout=1.0)
