@@ -154,36 +154,77 @@ class _Recorded:
         self.args, self.kwargs = args, kwargs
 
 
-def test_launch_file_starts_the_node_with_the_installed_parameters(install, monkeypatch):
-    """Run generate_launch_description() against stand-ins for launch and launch_ros.
+def _launch_file(install, monkeypatch):
+    """Execute the installed launch file against stand-ins for launch and launch_ros.
 
     (Neither is on the package index; a real ``ros2 launch`` runs it from outside.)
+    Returns its namespace: ``generate_launch_description`` and ``node_actions``.
     """
     import types
     share = install / 'share'
+    actions = ('DeclareLaunchArgument', 'EmitEvent', 'OpaqueFunction', 'RegisterEventHandler')
     modules = {
         'ament_index_python': types.ModuleType('ament_index_python'),
         'ament_index_python.packages': types.SimpleNamespace(
             get_package_share_directory=lambda package: str(share / package)),
         'launch': types.SimpleNamespace(LaunchDescription=_Recorded),
-        'launch.actions': types.SimpleNamespace(DeclareLaunchArgument=_Recorded),
+        'launch.actions': types.SimpleNamespace(**{name: _Recorded for name in actions}),
+        'launch.events': types.SimpleNamespace(matches_action=_Recorded),
         'launch.substitutions': types.SimpleNamespace(LaunchConfiguration=_Recorded),
         'launch_ros': types.ModuleType('launch_ros'),
-        'launch_ros.actions': types.SimpleNamespace(Node=_Recorded),
+        'launch_ros.actions': types.SimpleNamespace(Node=_Recorded, LifecycleNode=_Recorded),
+        'launch_ros.event_handlers': types.SimpleNamespace(OnStateTransition=_Recorded),
+        'launch_ros.events.lifecycle': types.SimpleNamespace(ChangeState=_Recorded),
     }
     for name, module in modules.items():
         monkeypatch.setitem(sys.modules, name, module)
     path = share / 'climb_planner/launch/climb_planner.launch.py'
     namespace = {}
     exec(compile(path.read_text(), str(path), 'exec'), namespace)
-    description = namespace['generate_launch_description']()
-    arguments = {a.args[0]: a.kwargs['default_value'] for a in description.args[0][:-1]}
-    node = description.args[0][-1]
-    assert arguments == {'namespace': '', 'params_file': str(
-        share / 'climb_planner/config/climb_planner.yaml')}
+    return namespace
+
+
+def test_launch_file_declares_its_arguments_with_descriptions(install, monkeypatch):
+    launch = _launch_file(install, monkeypatch)
+    description = launch['generate_launch_description']()
+    *declared, opaque = description.args[0]
+    arguments = {a.args[0]: a.kwargs['default_value'] for a in declared}
+    assert arguments == {
+        'namespace': '', 'node_name': 'climb_planner', 'use_sim_time': 'false',
+        'log_level': 'info', 'managed': 'false', 'autostart': 'false',
+        'params_file': str(install / 'share/climb_planner/config/climb_planner.yaml')}
+    assert all(a.kwargs['description'] for a in declared)
     assert os.path.isfile(arguments['params_file'])
+    assert callable(opaque.kwargs['function'])
+
+
+def test_launch_file_starts_the_node_the_arguments_describe(install, monkeypatch):
+    launch = _launch_file(install, monkeypatch)
+    params = str(install / 'share/climb_planner/config/climb_planner.yaml')
+    values = {'namespace': 'fleet', 'node_name': 'planner_a', 'params_file': params,
+              'use_sim_time': 'true', 'log_level': 'debug', 'managed': 'false',
+              'autostart': 'false'}
+    (node,) = launch['node_actions'](values)
     assert (node.kwargs['package'], node.kwargs['executable']) == ('climb_planner',
                                                                    'climb_planner_node')
-    assert node.kwargs['namespace'].args == ('namespace',)
-    assert [p.args for p in node.kwargs['parameters']] == [('params_file',)]
+    assert (node.kwargs['name'], node.kwargs['namespace']) == ('planner_a', 'fleet')
+    assert node.kwargs['parameters'] == [params, {'use_sim_time': True}]
+    assert node.kwargs['arguments'] == ['--ros-args', '--log-level', 'debug']
     assert os.access(install / 'lib/climb_planner' / node.kwargs['executable'], os.X_OK)
+    (managed,) = launch['node_actions']({**values, 'managed': 'true'})
+    assert managed.kwargs['executable'] == 'climb_planner_lifecycle_node'
+    assert os.access(install / 'lib/climb_planner' / managed.kwargs['executable'], os.X_OK)
+    # autostart: configure at once, activate on reaching inactive.
+    started, handler, configure = launch['node_actions'](
+        {**values, 'managed': 'true', 'autostart': 'true'})
+    from lifecycle_msgs.msg import Transition
+    assert configure.kwargs['event'].kwargs['transition_id'] == Transition.TRANSITION_CONFIGURE
+    on_inactive = handler.args[0].kwargs
+    assert on_inactive['goal_state'] == 'inactive' and on_inactive['target_lifecycle_node'] is (
+        started)
+    (activate,) = on_inactive['entities']
+    assert activate.kwargs['event'].kwargs['transition_id'] == Transition.TRANSITION_ACTIVATE
+    with pytest.raises(FileNotFoundError, match='params_file'):
+        launch['node_actions']({**values, 'params_file': '/my/params.yaml'})
+    with pytest.raises(ValueError, match='true or false'):
+        launch['node_actions']({**values, 'managed': 'yes'})
