@@ -94,6 +94,18 @@ class _Settings(NamedTuple):
     warm_start: bool
 
 
+def _number(parameter):
+    """Return an INTEGER parameter's value, or a STRING one's number, as a float; else None."""
+    if parameter.type_ == Parameter.Type.INTEGER:
+        return float(parameter.value)
+    if parameter.type_ == Parameter.Type.STRING:
+        try:
+            return float(parameter.value)
+        except ValueError:
+            return None
+    return None
+
+
 class _Closing(Exception):
     """The node is stopping, or not serving: a callback that has not started does nothing."""
 
@@ -141,7 +153,7 @@ class ClimbPlannerNode(Node):
         self._interfaces = []           # the services and the timer (``_open``), once made
         self._serving = not managed     # whether plans are served (managed: when active)
         self._create_publishers(LifecyclePublisher if managed else Publisher)
-        self.add_pre_set_parameters_callback(self._doubles_from_integers)
+        self.add_pre_set_parameters_callback(self._as_doubles)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._parameters_changed)
         self._changes = 0               # parameter changes so far
@@ -190,7 +202,7 @@ class ClimbPlannerNode(Node):
         # without it, rclpy's own type check refuses an integer for a double).
         given = getattr(self, '_parameter_overrides', {})
         for name in DOUBLE_PARAMETERS & given.keys():
-            given[name] = self._doubles_from_integers([given[name]])[0]
+            given[name] = self._as_doubles([given[name]])[0]
         refusals = {}                   # kept once declared (a declaration counts as a change)
         for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
             if name in given:
@@ -259,10 +271,15 @@ class ClimbPlannerNode(Node):
             DIAGNOSTICS_PERIOD, self._tick, callback_group=MutuallyExclusiveCallbackGroup(),
             clock=Clock(clock_type=ClockType.STEADY_TIME)))
 
-    def _doubles_from_integers(self, parameter_list):
-        """Take an integer given for a double parameter as that double (pre-set callback)."""
-        return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
-                if p.name in DOUBLE_PARAMETERS and p.type_ == Parameter.Type.INTEGER else p
+    def _as_doubles(self, parameter_list):
+        """Take an integer or a number's text given for a double parameter as that double.
+
+        (A pre-set callback.) The text: ``ros2 param set ... 1e-9`` and ``ros2
+        param load`` of ``1.0e-10`` send these as strings (ros2/ros2cli#834);
+        a text that is not a number stays a string, which rclpy refuses.
+        """
+        return [Parameter(p.name, Parameter.Type.DOUBLE, value)
+                if p.name in DOUBLE_PARAMETERS and (value := _number(p)) is not None else p
                 for p in parameter_list]
 
     def _parameters_changed(self, parameter_list):

@@ -60,8 +60,9 @@ def node_actions(values):
         return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
                                            transition_id=transition))
     return [node,
+            # Once: a later deactivate (by hand, or a lifecycle manager's) is not undone.
             RegisterEventHandler(OnStateTransition(
-                target_lifecycle_node=node, goal_state='inactive',
+                target_lifecycle_node=node, goal_state='inactive', handle_once=True,
                 entities=[change(Transition.TRANSITION_ACTIVATE)])),
             change(Transition.TRANSITION_CONFIGURE)]
 

@@ -222,6 +222,7 @@ def test_launch_file_starts_the_node_the_arguments_describe(install, monkeypatch
     on_inactive = handler.args[0].kwargs
     assert on_inactive['goal_state'] == 'inactive' and on_inactive['target_lifecycle_node'] is (
         started)
+    assert on_inactive['handle_once']       # a later deactivate stays
     (activate,) = on_inactive['entities']
     assert activate.kwargs['event'].kwargs['transition_id'] == Transition.TRANSITION_ACTIVATE
     with pytest.raises(FileNotFoundError, match='params_file'):

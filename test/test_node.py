@@ -170,6 +170,8 @@ def test_parameters_take_effect_on_the_next_plan(paper_plan, planner):
     raw_parameter('initial_altitude', DOUBLE, double_value=float('inf')),
     raw_parameter('max_iterations', INTEGER, integer_value=0),
     raw_parameter('frame_id', STRING, string_value=''),
+    raw_parameter('tolerance', STRING, string_value='small'),         # not a number's text
+    raw_parameter('tolerance', STRING, string_value='-1e-9'),          # a number, refused
 ])
 def test_invalid_parameter_values_are_refused(planner, parameter):
     _, tester = planner
@@ -501,3 +503,17 @@ def test_kernels_that_run_as_plain_python_are_reported(ros):
     assert values['kernels'].startswith('plain Python (NUMBA_DISABLE_JIT is set)')
     assert err.count('kernels run as plain Python (NUMBA_DISABLE_JIT is set)') == 1
     assert values['messages'] == 'CDR bytes'
+
+
+@pytest.mark.parametrize('name, text', [('tolerance', '1e-9'), ('residual_tolerance', '1.0e-10'),
+                                        ('initial_altitude', '1000')])
+def test_a_double_given_as_text_is_taken_as_that_double(planner, name, text):
+    """What ``ros2 param set ... 1e-9`` and ``ros2 param load`` send (ros2/ros2cli#834)."""
+    _, tester = planner
+    before = tester.get_parameter(name)
+    try:
+        assert tester.set_parameter(raw_parameter(name, STRING, string_value=text)).successful
+        value = tester.get_parameter(name)
+        assert value.type == DOUBLE and value.double_value == float(text)
+    finally:
+        tester.set_parameter(raw_parameter(name, DOUBLE, double_value=before.double_value))
