@@ -6,6 +6,7 @@ every wait blocks on an answer or on the node's own lines.
 """
 
 import signal
+import time
 
 from climb_planner import messages, solve_climb
 from lifecycle_msgs.msg import Transition
@@ -14,13 +15,14 @@ import numpy as np
 import pytest
 from rosnode import DOUBLE, lifecycle_command, PAPER, PlannerClient, PlannerProcess
 from rosnode import raw_parameter
+from test_lifecycle import FAULTS, processes_with
 
 
 class Managed:
     """A managed planner process and a test node that drives its lifecycle."""
 
-    def __init__(self, *ros_args):
-        self.process = PlannerProcess(*ros_args, program=lifecycle_command())
+    def __init__(self, *ros_args, env=None):
+        self.process = PlannerProcess(*ros_args, program=lifecycle_command(), env=env)
         self.tester = PlannerClient()
         node = self.tester.node
         self.get = node.create_client(GetState, '/climb_planner/get_state')
@@ -119,5 +121,27 @@ def test_a_stop_in_any_state_exits_0(ros, steps, number):
             assert planner.tester.plan(PAPER).successful
         status, out, err = planner.process.signal(number)
         assert status == 0 and 'Traceback' not in err and 'exception' not in err, err
+    finally:
+        planner.close()
+
+
+def test_a_stop_while_configure_compiles_ends_the_process(ros, tmp_path):
+    """SIGTERM while ``configure`` compiles into an empty cache: exit 0, no helper left."""
+    cache = str(tmp_path / 'cache')
+    planner = Managed(env={'XDG_CACHE_HOME': cache, 'NUMBA_CACHE_DIR': ''})
+    try:
+        planner.change.call_async(ChangeState.Request(transition=Transition(label='configure')))
+        # The compiling helper is up: it has the node's cache in its environment too.
+        deadline = time.monotonic() + 60.0
+        while len(processes_with(cache)) < 2:
+            assert time.monotonic() < deadline and planner.process.process.poll() is None
+            time.sleep(0.01)
+        status, out, err = planner.process.signal(signal.SIGTERM)
+        assert status == 0 and not any(fault in out + err for fault in FAULTS), err
+        assert ': configured:' not in err     # it ended inside configure
+        deadline = time.monotonic() + 10.0
+        while processes_with(cache) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert processes_with(cache) == []
     finally:
         planner.close()
