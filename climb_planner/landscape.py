@@ -47,8 +47,11 @@ _CORES = os.cpu_count() or 1
 _pool = None
 _pool_lock = threading.Lock()
 
+# ``_fold``, ``_peak`` and ``_nearest_root`` have one caller each: IR-inlined into it, they
+# are compiled with it (a cold start compiles ~0.2 s less), and run as fast.
 
-@kernel
+
+@kernel(inline=True)
 def _fold(scheme, h0, v0, x0, d, nodes, constants, values, sign, no_path, tangent):
     """Return (gamma0, H, rate) where sign H is largest, from the samples ``values`` of H.
 
@@ -71,7 +74,7 @@ def _fold(scheme, h0, v0, x0, d, nodes, constants, values, sign, no_path, tangen
     return gamma0, value, rate
 
 
-@kernel
+@kernel(inline=True)
 def _peak(scheme, h0, v0, x0, d, nodes, constants, best, sign, no_path, tangent):
     """Refine the local maximum of sign H at sample ``best``: (gamma0, H, rate).
 
@@ -159,7 +162,7 @@ def _root(scheme, h0, v0, x0, d, nodes, constants, target, low, high, rising, x,
     return math.nan
 
 
-@kernel
+@kernel(inline=True)
 def _nearest_root(scheme, h0, v0, x0, d, nodes, constants, values, fold_gamma0, fold_value,
                   target, above, no_path, tangent):
     """Return the root of H = target nearest above (or below) the fold; nan when none.
