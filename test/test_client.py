@@ -38,8 +38,9 @@ def app(planner):
 def same_plan(result, expected):
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(result, name), getattr(expected, name))
-    for name in ('converged', 'status', 'iterations', 'residual', 'update', 'error_estimate',
-                 'nodes', 'scheme', 'climb', 'other_climb_gamma0'):
+    for name in ('converged', 'status', 'message', 'iterations', 'residual', 'update',
+                 'error_estimate', 'nodes', 'scheme', 'climb', 'other_climb_gamma0',
+                 'highest_reachable', 'warm_start', 'coarse_iterations'):
         assert getattr(result, name) == getattr(expected, name), name
 
 
@@ -50,6 +51,9 @@ def test_plan_spins_a_node_in_no_executor_and_leaves_the_context_usable(app):
     same_plan(result, solve_climb(**PAPER))
     steep = client.plan(**PAPER, climb='steep', nodes=2000)
     same_plan(steep, solve_climb(**PAPER, climb='steep', nodes=2000))
+    # Shot onto the root on its own grid (Newton from the ladder stalls there).
+    slow = {'target_altitude': 6267.3, 'initial_speed': 300.0, 'horizon': 120.0}
+    same_plan(client.plan(**slow), solve_climb(**slow))
     assert app.executor is None     # the client's own executor is gone again
     # The app goes on with its node and context.
     publisher = app.create_publisher(String, 'still_mine', 1)
