@@ -4,12 +4,12 @@ Prints, for the paper case (h_f = 35000 ft, V0 = 960 ft/s, t_f = 40 s, N = 10000
 median wall time of ``solve_climb`` after warm-up and the kernel floor (the passes the
 fine grid cannot avoid: one linearising pass, one back-substitution, one residual-only
 pass); the same Newton with ``scipy.linalg.solve_banded`` linear steps from the straight
-line (goal: ours >= 30x faster; the two timed interleaved, ten of ours to one of it) and
+line (the two timed interleaved, ten of ours to one of it) and
 from our guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
 context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9`` (RK4 and
-rk8) against solve_bvp (goal, RK4: >= 20x) and against CasADi's fastest way to |gamma(0)
+rk8) against solve_bvp and against CasADi's fastest way to |gamma(0)
 error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its Newton rootfinder; the
-three timed interleaved; goal: rk8 >= 2x faster; ``pip install -r
+three timed interleaved; ``pip install -r
 benchmarks/requirements.txt``), with the true errors (shooting with DOP853, rtol 1e-13);
 RK4 on 200 steps, its error and observed order; hard and unreachable targets; and the
 cold start (import + ``precompile()``, every kernel ready) of a fresh process with an
@@ -185,7 +185,7 @@ def accuracy_comparisons(repeat, bvp):
               f'{abs(plan.gamma[0] - gamma_exact):.1e} rad)')
     result = bvp_paper_case()
     print(f'  scipy solve_bvp (tol 1e-8) {bvp * 1e3:.2f} ms: ratio {bvp / alone["rk4"]:.1f}x '
-          f'RK4 (goal >= 20x), {bvp / alone["rk8"]:.1f}x rk8; its |gamma(0) error| '
+          f'RK4, {bvp / alone["rk8"]:.1f}x rk8; its |gamma(0) error| '
           f'{abs(result.sol(0.0)[1] - gamma_exact):.1e} rad')
     try:
         collocation = casadi_collocation()
@@ -196,7 +196,7 @@ def accuracy_comparisons(repeat, bvp):
     print(f'  CasADi Legendre d=4 x 2 intervals + Newton rootfinder, interleaved with ours: '
           f'{theirs * 1e6:.1f} us; its |gamma(0) error| {abs(collocation() - gamma_exact):.1e} '
           f'rad')
-    print(f"    scheme 'rk8' {rk8 * 1e6:.1f} us: {theirs / rk8:.2f}x faster (goal >= 2x); "
+    print(f"    scheme 'rk8' {rk8 * 1e6:.1f} us: {theirs / rk8:.2f}x faster; "
           f"'rk4' {rk4 * 1e6:.1f} us: {theirs / rk4:.2f}x")
 
 
@@ -227,7 +227,7 @@ def main():
     guess = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 10000)
     banded_u, banded_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)
     # Interleaved, ten of ours to one banded Newton: the machine's speed drifts by
-    # up to 1.5x within a minute, and the goal is their ratio.
+    # up to 1.5x within a minute, and what is reported is their ratio.
     ours_ten, banded = interleaved(
         [lambda: [solve_climb(**PAPER) for _ in range(10)],
          lambda: references.banded_newton(35000.0, 960.0, 40.0, 10000, guess)],

@@ -103,6 +103,8 @@ class PlannerClient:
     CallError. ``plan``, ``reach`` and ``envelope`` block: when the node is in
     an executor (spinning in another thread), they wait for it; when it is in
     none, they spin it themselves, in an executor of their own, until done.
+    From a callback of a single-threaded executor, use ``plan_async``: a
+    blocking call there waits for callbacks that cannot run.
 
     Parameters
     ----------

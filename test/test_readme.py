@@ -1,4 +1,4 @@
-"""The README's examples are what the code prints, so they cannot go stale.
+"""The README's and the docs' examples are what the code prints: they cannot go stale.
 
 Only what varies from run to run is masked: solve times and stamps.
 """
@@ -14,11 +14,13 @@ import pytest
 from rcl_interfaces.msg import Parameter, ParameterValue
 from rosnode import PAPER, tool_command
 
-README = (pathlib.Path(__file__).resolve().parents[1] / 'README.md').read_text()
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+#: The README, then the interface reference (the service's examples).
+README = '\n'.join((ROOT / page).read_text() for page in ('README.md', 'docs/interface.md'))
 
 
 def block_after(marker):
-    """Return the first fenced code block after ``marker`` in the README."""
+    """Return the first fenced code block after ``marker`` in the README or the docs."""
     start = README.index(marker)
     opening = README.index('```', start)
     body = README.index('\n', opening) + 1
