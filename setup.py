@@ -28,8 +28,8 @@ setup(
     entry_points={
         'console_scripts': [
             'climb_planner = climb_planner.cli:main',
-            'climb_planner_node = climb_planner.entry:node',
-            'climb_planner_lifecycle_node = climb_planner.entry:lifecycle_node',
+            'climb_planner_node = climb_planner.ros.entry:node',
+            'climb_planner_lifecycle_node = climb_planner.ros.entry:lifecycle_node',
         ],
     },
 )

@@ -73,8 +73,8 @@ def bvp_paper_case():
 
 def kernel_floor(plan, repeat):
     """Median time [s] of the passes over the plan's grid no solve can avoid (see module doc)."""
-    from climb_planner.newton import PASS_KERNELS
-    from climb_planner.sweep import back_substitute
+    from climb_planner.numerics.newton import PASS_KERNELS
+    from climb_planner.numerics.sweep import back_substitute
     u = np.array([plan.h, plan.gamma, plan.V, plan.x])
     nodes = plan.nodes
     constants = plan_constants()
@@ -96,7 +96,7 @@ def kernel_floor(plan, repeat):
 
 def plan_constants():
     """Return the paper aircraft's kernel constants."""
-    from climb_planner.model import PAPER_AIRCRAFT
+    from climb_planner.numerics.model import PAPER_AIRCRAFT
     return PAPER_AIRCRAFT.kernel_constants()
 
 
@@ -218,9 +218,9 @@ def main():
     args = parser.parse_args()
 
     from climb_planner import solve_climb
-    from climb_planner.guess import ladder, straight_line_guess
-    from climb_planner.inputs import Problem
-    from climb_planner.model import PAPER_AIRCRAFT
+    from climb_planner.numerics.guess import ladder, straight_line_guess
+    from climb_planner.numerics.inputs import Problem
+    from climb_planner.numerics.model import PAPER_AIRCRAFT
     first = solve_climb(**PAPER)
     assert first.converged, first.message
 

@@ -14,7 +14,8 @@ Run: python benchmarks/standin_node.py [--ros-args -p path_max_poses:=10001]
 import sys
 
 from builtin_interfaces.msg import Time
-from climb_planner import entry, messages, node, solve_climb
+from climb_planner import solve_climb
+from climb_planner.ros import entry, messages, node, run
 from rcl_interfaces.msg import SetParametersResult
 
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
@@ -46,5 +47,5 @@ class StandIn(node.ClimbPlannerNode):
 
 
 if __name__ == '__main__':
-    node.ClimbPlannerNode = StandIn         # what node.main starts
+    run.ClimbPlannerNode = StandIn          # what run.main starts
     sys.exit(entry.node())

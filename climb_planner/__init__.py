@@ -1,17 +1,18 @@
 """climb_planner: Botelho's sweep-based Newton solver for an aircraft climb, served by ROS 2.
 
 The names below load their modules on first use (PEP 562), so that importing a
-submodule (e.g. the node's light entry point, ``climb_planner.entry``) does not
+submodule (e.g. the nodes' light entry point, ``climb_planner.ros.entry``) does not
 import numpy and numba first.
 """
 
 import importlib
 
 #: Public name -> the module that defines it.
-_EXPORTS = {'AircraftParameters': 'model', 'PAPER_AIRCRAFT': 'model',
-            'ClimbSolution': 'result', 'ClimbStatus': 'result', 'MAX_NODES': 'inputs',
-            'solve_climb': 'solver', 'reachable_band': 'reach', 'shortest_horizon': 'reach',
-            'envelope': 'reach'}
+_EXPORTS = {'AircraftParameters': 'numerics.model', 'PAPER_AIRCRAFT': 'numerics.model',
+            'ClimbSolution': 'numerics.result', 'ClimbStatus': 'numerics.result',
+            'MAX_NODES': 'numerics.inputs', 'solve_climb': 'numerics.solver',
+            'reachable_band': 'numerics.reach', 'shortest_horizon': 'numerics.reach',
+            'envelope': 'numerics.reach'}
 
 __all__ = sorted(_EXPORTS)
 

@@ -41,8 +41,9 @@ INTERPRETED_BECAUSE = ('numba is not installed' if _njit is None else
 def cache_key():
     """Return a short hash of this package's sources, the numba and the Python version."""
     digest = hashlib.sha256()
-    for path in sorted(PACKAGE_DIRECTORY.glob('*.py')):
-        digest.update(path.name.encode() + b'\0' + path.read_bytes() + b'\0')
+    for path in sorted(PACKAGE_DIRECTORY.rglob('*.py')):
+        digest.update(path.relative_to(PACKAGE_DIRECTORY).as_posix().encode() + b'\0'
+                      + path.read_bytes() + b'\0')
     digest.update(f'numba {getattr(numba, "__version__", None)} python {sys.version}'.encode())
     return digest.hexdigest()[:16]
 

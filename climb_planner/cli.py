@@ -8,7 +8,6 @@ ends it quietly with status 141, as SIGPIPE ends a Unix tool.
 """
 
 import argparse
-import csv
 import dataclasses
 import importlib.metadata
 import json
@@ -16,11 +15,11 @@ import math
 import os
 import sys
 
-from . import reach_cli
-from .inputs import DEFAULTS, REQUIRED_INPUTS
-from .model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
+from . import files, reach_cli
+from .numerics.inputs import DEFAULTS, REQUIRED_INPUTS
+from .numerics.model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
+from .numerics.solver import solve_climb
 from .precompile import precompile
-from .solver import solve_climb
 
 EXIT_CONVERGED, EXIT_NOT_CONVERGED, EXIT_INVALID, EXIT_ENVIRONMENT = 0, 1, 2, 3
 #: Standard output closed by its reader: the status of a process killed by SIGPIPE.
@@ -156,24 +155,19 @@ def aircraft_argument(assignments):
         raise UsageError(f'--aircraft {error}') from None
 
 
-def _finite(value):
-    """Return ``value`` as a float, or None when it is not finite (JSON has no inf or nan)."""
-    return float(value) if value is not None and math.isfinite(value) else None
-
-
 def _summary(converged, status, message, values, initial=None, final=None):
     """Return the JSON-ready summary of a plan (``summary``'s keys, units in ``units``)."""
     return {
         'converged': converged, 'status': status, 'message': message,
-        'highest_reachable': _finite(values['highest_reachable']),
+        'highest_reachable': reach_cli.finite(values['highest_reachable']),
         'iterations': values['iterations'],
-        'residual': _finite(values['residual']),
-        'update': _finite(values['update']),
-        'error_estimate': _finite(values['error_estimate']),
+        'residual': reach_cli.finite(values['residual']),
+        'update': reach_cli.finite(values['update']),
+        'error_estimate': reach_cli.finite(values['error_estimate']),
         'solve_time_s': values['solve_time_s'],
         'nodes': values['nodes'], 'scheme': values['scheme'], 'horizon': values['horizon'],
         'climb': values['climb'],
-        'other_climb_gamma0': (_finite(values['other_climb_gamma0'])
+        'other_climb_gamma0': (reach_cli.finite(values['other_climb_gamma0'])
                                if values.get('other_climb_gamma0') is not None else None),
         'initial': initial, 'final': final, 'units': UNITS,
     }
@@ -227,15 +221,6 @@ def describe(summary_):
     return '\n'.join(lines)
 
 
-def write_csv(solution, path):
-    """Write columns t,h,gamma,V,x (s, ft, rad, ft/s, ft) with a header line."""
-    columns = [solution.t] + [getattr(solution, name) for name in STATE_NAMES]
-    with open(path, 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(('t',) + STATE_NAMES)
-        writer.writerows(zip(*(column.tolist() for column in columns)))
-
-
 def _plot_formats():
     """Return the file formats matplotlib can write, or raise UsageError without it."""
     try:
@@ -245,26 +230,6 @@ def _plot_formats():
     matplotlib.use('Agg')
     from matplotlib.figure import Figure
     return Figure().canvas.get_supported_filetypes()
-
-
-def write_plot(solution, path):
-    """Write h, gamma, V and x against t (the paper's Figures 1-4); format from the extension."""
-    from matplotlib import pyplot
-
-    figure, axes = pyplot.subplots(2, 2, figsize=(10, 7), sharex=True)
-    for axis, name, unit in zip(axes.flat, STATE_NAMES, STATE_UNITS):
-        axis.plot(solution.t, getattr(solution, name))
-        axis.set_ylabel(f'{name} [{unit}]')
-        axis.grid(True)
-    for axis in axes[1]:
-        axis.set_xlabel('t [s]')
-    figure.suptitle(f'climb to h = {solution.h[-1]:g} ft in {solution.t[-1]:g} s '
-                    f'from V = {solution.V[0]:g} ft/s ({solution.scheme}, N = {solution.nodes})')
-    figure.tight_layout()
-    try:
-        figure.savefig(path, dpi=100)
-    finally:
-        pyplot.close(figure)
 
 
 def check_outputs(args):
@@ -290,7 +255,7 @@ def report(summary_, solution, args):
                 print(f'climb_planner: not writing --{flag} {getattr(args, flag)}: the plan did '
                       f"not converge ({summary_['status']})", file=sys.stderr)
         return EXIT_NOT_CONVERGED
-    for flag, write in (('csv', write_csv), ('plot', write_plot)):
+    for flag, write in (('csv', files.write_csv), ('plot', files.write_plot)):
         path = getattr(args, flag)
         if path:
             try:
@@ -315,7 +280,7 @@ def _solve(args):
 
 def _call(args):
     try:
-        from .client import CallError, call_planner   # imports rclpy: only for this command
+        from .ros.client import CallError, call_planner   # imports rclpy: only for this command
     except ImportError as error:
         raise EnvironmentProblem(f'call needs ROS 2 (rclpy and the common interfaces): '
                                  f'{error}') from None
@@ -352,8 +317,7 @@ def _envelope(args):
     result = _answer(reach_cli.envelope_result, args)
     print(json.dumps(reach_cli.envelope_summary(result), allow_nan=False) if args.json
           else reach_cli.describe_envelope(result))
-    for flag, write in (('csv', reach_cli.write_envelope_csv),
-                        ('plot', reach_cli.write_envelope_plot)):
+    for flag, write in (('csv', files.write_envelope_csv), ('plot', files.write_envelope_plot)):
         path = getattr(args, flag)
         if path:
             try:

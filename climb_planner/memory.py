@@ -21,17 +21,14 @@ def keep_freed_memory():
     """Let the arrays a plan frees serve the next plan; True if glibc took the settings.
 
     By default glibc gives a freed block above 128 KiB back to the system (and
-    trims the heap), so the next plan's arrays page-fault in afresh: measured
-    740 page faults a plan with a full-resolution ~/path, which cost its
-    path_bytes half its time and slowed the solve; a block above 32 MiB
-    (glibc's highest mmap threshold) always comes from a fresh mmap: 9,800
-    faults for each copy of a 40 MB trajectory (N = 10^6), whose bytes took
-    20 ms instead of 6; and a plan runs on any of the executor's threads, each
-    with an arena of its own, whose heaps glibc gives back whenever one is
-    wholly free, whatever the threshold: ~10,200 faults every plan of
-    N = 10^6 in the node with the first two settings alone, 0-7 with all three
-    made before the node's threads exist. The price: memory freed inside the
-    heap stays in the process (see the README for what it levels off at).
+    trims the heap), so the next plan's arrays page-fault in afresh; a block
+    above 32 MiB (glibc's highest mmap threshold) always comes from a fresh
+    mmap (each copy of a 40 MB trajectory, N = 10^6); and a plan runs on any of
+    the executor's threads, each with an arena of its own, whose heaps glibc
+    gives back whenever one is wholly free, whatever the threshold. With the
+    three settings made before the node's threads exist, a plan takes almost
+    no page faults (docs/benchmarks.md). The price: memory freed inside the
+    heap stays in the process (docs/operations.md says what it levels off at).
     Process-wide: the node makes them for its own process; the library never
     does.
     """

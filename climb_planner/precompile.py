@@ -25,14 +25,15 @@ import time
 
 import numpy as np
 
-from . import accuracy, cdr, landscape, poses, reach
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
-from .guess import GUESS_POINTS, resample, straight_line_guess
-from .model import PAPER_AIRCRAFT
-from .newton import PASS_KERNELS
-from .schemes import EULER, prolong_rk8, RK8, SCHEMES, uniform_grid
-from .solver import solve_climb
-from .sweep import back_substitute
+from .numerics import accuracy, landscape, reach
+from .numerics.guess import GUESS_POINTS, resample, straight_line_guess
+from .numerics.model import PAPER_AIRCRAFT
+from .numerics.newton import PASS_KERNELS
+from .numerics.schemes import EULER, prolong_rk8, RK8, SCHEMES, uniform_grid
+from .numerics.solver import solve_climb
+from .numerics.sweep import back_substitute
+from .ros import cdr, poses
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'

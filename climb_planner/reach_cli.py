@@ -9,12 +9,11 @@ Errors are ValueError (invalid input) or OSError (a file); ``cli`` reports them.
 """
 
 import argparse
-import csv
 import math
 
 import numpy as np
 
-from .reach import DEFAULT_ACCURACY, envelope, reachable_band, shortest_horizon
+from .numerics.reach import DEFAULT_ACCURACY, envelope, reachable_band, shortest_horizon
 
 #: Altitudes [ft] of the shortest-horizon curves a plot draws when none are given.
 PLOT_ALTITUDES = (10000.0, 30000.0, 50000.0)
@@ -78,8 +77,9 @@ def add_commands(commands, add_accuracy):
     return reach, envelope_
 
 
-def _finite(value):
-    return float(value) if math.isfinite(value) else None
+def finite(value):
+    """Return a number as a float, or None for inf, nan or None: JSON has no inf or nan."""
+    return float(value) if value is not None and math.isfinite(value) else None
 
 
 def reach_summary(args, aircraft=None):
@@ -96,13 +96,13 @@ def reach_summary(args, aircraft=None):
     if args.horizon is not None:
         band = reachable_band(args.initial_speed, args.horizon, **common)
         summary['band'] = {'horizon': args.horizon, **{
-            name: _finite(getattr(band, name)) for name in (
+            name: finite(getattr(band, name)) for name in (
                 'highest', 'gamma0', 'lowest', 'lowest_gamma0', 'error')}}
     if args.target_altitude is not None:
         soonest = shortest_horizon(args.target_altitude, args.initial_speed, **common)
         summary['shortest'] = {'target_altitude': args.target_altitude,
-                               'horizon': _finite(soonest.horizon),
-                               'gamma0': _finite(soonest.gamma0), 'limit': soonest.limit}
+                               'horizon': finite(soonest.horizon),
+                               'gamma0': finite(soonest.gamma0), 'limit': soonest.limit}
         reachable = math.isfinite(soonest.horizon)
     return summary, reachable
 
@@ -139,7 +139,7 @@ def envelope_result(args, aircraft=None):
 def envelope_summary(result):
     """Return the JSON-ready summary of an envelope (nan as None)."""
     def rows(array):
-        return [[_finite(value) for value in row] for row in array]
+        return [[finite(value) for value in row] for row in array]
     return {'speeds': result.speeds.tolist(), 'horizons': result.horizons.tolist(),
             'highest': rows(result.highest), 'gamma0': rows(result.gamma0),
             'error': rows(result.error), 'altitudes': result.altitudes.tolist(),
@@ -161,43 +161,3 @@ def describe_envelope(result):
             f'{horizon:.2f} s from {speed:g} ft/s' for speed, horizon in
             (reached[0], reached[-1])) if reached else 'not reachable from these speeds'))
     return '\n'.join(lines)
-
-
-def write_envelope_csv(result, path):
-    """Write one row per (speed, horizon): initial_speed,horizon,highest,gamma0,error."""
-    with open(path, 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(('initial_speed', 'horizon', 'highest', 'gamma0', 'error'))
-        for i, speed in enumerate(result.speeds):
-            for j, horizon in enumerate(result.horizons):
-                writer.writerow((repr(float(speed)), repr(float(horizon)),
-                                 repr(float(result.highest[i, j])),
-                                 repr(float(result.gamma0[i, j])),
-                                 repr(float(result.error[i, j]))))
-
-
-def write_envelope_plot(result, path):
-    """Contour the highest reachable altitude over t_f x V(0), with the shortest-horizon curves."""
-    from matplotlib import pyplot
-
-    figure, axis = pyplot.subplots(figsize=(9, 6))
-    if len(result.speeds) > 1 and len(result.horizons) > 1:
-        filled = axis.contourf(result.horizons, result.speeds, result.highest / 1000.0,
-                               levels=20, cmap='viridis')
-        figure.colorbar(filled, ax=axis, label='highest reachable h(t_f) [1000 ft]')
-    for altitude, row in zip(result.altitudes, result.shortest):
-        axis.plot(row, result.speeds, 'w--', linewidth=1.5)
-        shown = np.flatnonzero((row >= result.horizons[0]) & (row <= result.horizons[-1]))
-        if shown.size:              # the label at the middle of the part in view
-            middle = shown[shown.size // 2]
-            axis.annotate(f'{altitude:g} ft', (row[middle], result.speeds[middle]),
-                          color='white', fontsize=9, xytext=(4, 4), textcoords='offset points')
-    axis.set_xlim(result.horizons[0], result.horizons[-1])
-    axis.set_xlabel('horizon t_f [s]')
-    axis.set_ylabel('initial speed V(0) [ft/s]')
-    axis.set_title('highest reachable altitude; dashed: shortest horizon to an altitude')
-    figure.tight_layout()
-    try:
-        figure.savefig(path, dpi=100)
-    finally:
-        pyplot.close(figure)

@@ -9,8 +9,8 @@ import sys
 import tempfile
 import time
 
-from climb_planner.client import plan_request, wait_until_answering
-from climb_planner.node import LATCHED, REQUESTS
+from climb_planner.ros.client import plan_request, wait_until_answering
+from climb_planner.ros.node import LATCHED, REQUESTS
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -30,7 +30,7 @@ def node_command(*ros_args, program=None):
     """
     if program is None:
         script = shutil.which('climb_planner_node')
-        program = [script] if script else [sys.executable, '-m', 'climb_planner.entry']
+        program = [script] if script else [sys.executable, '-m', 'climb_planner.ros.entry']
     return program + (['--ros-args', *ros_args] if ros_args else [])
 
 
@@ -38,7 +38,7 @@ def lifecycle_command():
     """Return the managed planner: its console script, or ``python -c`` calling its entry."""
     script = shutil.which('climb_planner_lifecycle_node')
     return [script] if script else [
-        sys.executable, '-c', 'import sys; from climb_planner.entry import lifecycle_node; '
+        sys.executable, '-c', 'import sys; from climb_planner.ros.entry import lifecycle_node; '
         'sys.exit(lifecycle_node())']
 
 

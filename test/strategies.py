@@ -2,7 +2,7 @@
 
 import functools
 
-from climb_planner.messages import REQUEST_FIELDS
+from climb_planner.ros.messages import REQUEST_FIELDS
 from hypothesis import strategies as st
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 

@@ -2,9 +2,10 @@
 
 import math
 
-from climb_planner import accuracy, ClimbStatus, guess, MAX_NODES, solve_climb
-from climb_planner.accuracy import PILOT_NODES
-from climb_planner.schemes import SCHEMES
+from climb_planner import ClimbStatus, MAX_NODES, solve_climb
+from climb_planner.numerics import accuracy, guess
+from climb_planner.numerics.accuracy import PILOT_NODES
+from climb_planner.numerics.schemes import SCHEMES
 import numpy as np
 import pytest
 import references

@@ -3,9 +3,9 @@
 import dataclasses
 
 from climb_planner import ClimbStatus, PAPER_AIRCRAFT, solve_climb
-from climb_planner import schemes
-from climb_planner.schemes import euler_step, rk4_step, rk8_step, STEP_SCRATCH
-from climb_planner.sweep import sweep
+from climb_planner.numerics import schemes
+from climb_planner.numerics.schemes import euler_step, rk4_step, rk8_step, STEP_SCRATCH
+from climb_planner.numerics.sweep import sweep
 import numpy as np
 import pytest
 import references

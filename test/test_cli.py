@@ -230,7 +230,7 @@ def test_version_usage_and_help_tell_the_truth():
     assert bare.stderr.count('\n') == 1 and 'choose a command' in bare.stderr
     solve_help = ' '.join(run('solve', '--help').stdout.split())
     call_help = ' '.join(run('call', '--help').stdout.split())
-    from climb_planner.inputs import DEFAULTS
+    from climb_planner.numerics.inputs import DEFAULTS
     assert f"(default {DEFAULTS['nodes']})" in solve_help
     assert "(default: the node's nodes parameter)" in call_help
     assert 'default 10000' not in call_help

@@ -10,8 +10,8 @@ import contextlib
 import threading
 import tracemalloc
 
-from climb_planner import messages, node as node_module
-from climb_planner.client import plan_request
+from climb_planner.ros import messages, node as node_module, run
+from climb_planner.ros.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
@@ -24,7 +24,7 @@ NAMESPACE = '/held'
 
 @contextlib.contextmanager
 def holding(monkeypatch, module, name, namespace):
-    """Serve a planner by ``node.serve`` in a thread, ``module.name`` held on an event.
+    """Serve a planner by ``run.serve`` in a thread, ``module.name`` held on an event.
 
     Yields (client, planner, started, release): ``started`` is set when the
     held function is called; it returns only after ``release``.
@@ -42,7 +42,7 @@ def holding(monkeypatch, module, name, namespace):
     planner.make_ready()
     stop = threading.Event()
     outcome = []
-    server = threading.Thread(target=lambda: outcome.append(node_module.serve(planner, stop)))
+    server = threading.Thread(target=lambda: outcome.append(run.serve(planner, stop)))
     server.start()
     client = PlannerClient(planner=f'{namespace}/climb_planner')
     try:
@@ -81,7 +81,7 @@ def test_a_map_holds_up_neither_plans_nor_parameters(ros, monkeypatch):
 
     While a map is held, ~/plan and the parameter services answer.
     """
-    from climb_planner import feasibility
+    from climb_planner.ros import feasibility
     from rcl_interfaces.srv import SetParametersAtomically
     with holding(monkeypatch, feasibility, 'envelope', '/mapping') as held:
         client, _, started, release = held
@@ -168,7 +168,7 @@ def test_the_executor_keeps_nothing_per_wake(ros):
     planner.create_timer(0.001, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
     stop = threading.Event()
     tracemalloc.start()
-    server = threading.Thread(target=node_module.serve, args=(planner, stop))
+    server = threading.Thread(target=run.serve, args=(planner, stop))
     server.start()
     try:
         assert milestones[500].wait(120)
@@ -212,12 +212,12 @@ def test_refusal_warnings_are_throttled_and_count_the_rest(monkeypatch):
 
 def test_bytes_an_rmw_would_not_read_fall_back_to_message_objects(ros, monkeypatch):
     """Forced: every topic's bytes 'mismatch'; the node warns and publishes message objects."""
-    monkeypatch.setattr(node_module.messages, 'cdr_mismatches',
+    monkeypatch.setattr(node_module.diagnostics, 'cdr_mismatches',
                         lambda: ['~/trajectory', '~/path', '/diagnostics'])
     planner = node_module.ClimbPlannerNode(namespace='/objects')
     planner.make_ready()
     stop = threading.Event()
-    server = threading.Thread(target=node_module.serve, args=(planner, stop))
+    server = threading.Thread(target=run.serve, args=(planner, stop))
     server.start()
     client = PlannerClient(planner='/objects/climb_planner')
     try:

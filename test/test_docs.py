@@ -1,4 +1,4 @@
-"""docs/interface.md against the code's own tables: a field, parameter or key without its row fails.
+"""docs/interface.md against the code's tables: a field, parameter or key without its row fails.
 
 And the links between the README, CONTRIBUTING and docs/ lead to pages that exist.
 """
@@ -7,10 +7,11 @@ import pathlib
 import re
 
 from builtin_interfaces.msg import Time
-from climb_planner import messages, solve_climb
-from climb_planner.feasibility import ENVELOPE_FIELDS, REACH_FIELDS
-from climb_planner.inputs import DEFAULTS
-from climb_planner.parameters import AIRCRAFT_PARAMETERS, AIRCRAFT_PREFIX, DECLARED_PARAMETERS
+from climb_planner import solve_climb
+from climb_planner.numerics.inputs import DEFAULTS
+from climb_planner.ros import diagnostics, messages
+from climb_planner.ros.feasibility import ENVELOPE_FIELDS, REACH_FIELDS
+from climb_planner.ros.parameters import AIRCRAFT_PARAMETERS, AIRCRAFT_PREFIX, DECLARED_PARAMETERS
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -62,7 +63,7 @@ def test_every_feasibility_field_is_named(name):
 
 
 def test_every_diagnostics_key_is_named():
-    health = messages.PlannerHealth()
+    health = diagnostics.PlannerHealth()
     health.notes.update({'kernels': 'compiled', 'messages': 'CDR bytes'})
     solution = solve_climb(35000.0, 960.0, 40.0, nodes=200)
     settings = {**DEFAULTS, 'target_altitude': 35000.0, 'initial_speed': 960.0,

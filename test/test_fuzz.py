@@ -2,8 +2,9 @@
 
 import math
 
-from climb_planner import cli, messages, solve_climb
-from climb_planner.result import ClimbSolution
+from climb_planner import cli, solve_climb
+from climb_planner.numerics.result import ClimbSolution
+from climb_planner.ros import messages
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from strategies import plan_requests, request_problems

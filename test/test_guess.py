@@ -1,7 +1,7 @@
 """Time grids and resampling between them: linear against numpy.interp, cubic and quintic exact."""
 
-from climb_planner.guess import resample
-from climb_planner.schemes import uniform_grid
+from climb_planner.numerics.guess import resample
+from climb_planner.numerics.schemes import uniform_grid
 import numpy as np
 import pytest
 

@@ -86,7 +86,7 @@ def test_installed_cli_solves(install):
 
 
 def test_yaml_lists_every_parameter_with_its_default():
-    from climb_planner.parameters import DECLARED_PARAMETERS
+    from climb_planner.ros.parameters import DECLARED_PARAMETERS
     import yaml
 
     def flatten(tree, prefix=''):

@@ -11,7 +11,7 @@ import threading
 import time
 
 from climb_planner import _jit, PAPER_AIRCRAFT
-from climb_planner.schemes import EULER
+from climb_planner.numerics.schemes import EULER
 import numpy as np
 import pytest
 
@@ -23,8 +23,10 @@ needs_numba = pytest.mark.skipif(_jit.numba is None or _jit.numba.config.DISABLE
 NO_COMPILE_AFTER_PRECOMPILE = """
 import dataclasses, json
 import numpy as np
-from climb_planner import cdr, landscape, model, newton, poses, precompile, schemes, sweep
+from climb_planner import precompile
 from climb_planner import envelope, PAPER_AIRCRAFT, reachable_band, shortest_horizon, solve_climb
+from climb_planner.numerics import landscape, model, newton, schemes, sweep
+from climb_planner.ros import cdr, poses
 
 def signatures():
     return {f'{m.__name__}.{n}': len(k.signatures)
@@ -84,7 +86,8 @@ def test_every_request_finds_its_kernels_compiled():
 
 @needs_numba
 def test_every_kernel_releases_the_gil():
-    from climb_planner import cdr, landscape, model, newton, poses, schemes, sweep
+    from climb_planner.numerics import landscape, model, newton, schemes, sweep
+    from climb_planner.ros import cdr, poses
     kernels = [k for m in (cdr, landscape, model, newton, poses, schemes, sweep)
                for k in vars(m).values()
                if hasattr(k, 'targetoptions')]
@@ -120,8 +123,8 @@ def test_a_long_kernel_lets_other_python_threads_run():
     then, the one it was in: hence the medians of five calls each).
     """
     import numba
-    from climb_planner import newton
-    from climb_planner.guess import straight_line_guess
+    from climb_planner.numerics import newton
+    from climb_planner.numerics.guess import straight_line_guess
     nodes = 1_000_000
     args = (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes), 40.0 / nodes,
             PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, np.empty((nodes + 1, 4)),

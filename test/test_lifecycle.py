@@ -18,7 +18,8 @@ import subprocess
 import sys
 import time
 
-from climb_planner import messages, solve_climb
+from climb_planner import solve_climb
+from climb_planner.ros import messages
 import pytest
 from rosnode import node_command, PAPER, PlannerProcess, running_planner, tool_command
 
@@ -205,9 +206,9 @@ def test_a_stop_at_any_moment_of_a_cold_start(tmp_path, ros):
 def test_console_script_is_the_light_entry_point():
     """The installed command installs its signal handlers before importing rclpy or numba."""
     probe = subprocess.run(
-        [sys.executable, '-c', 'import sys, climb_planner.entry; '
+        [sys.executable, '-c', 'import sys, climb_planner.ros.entry; '
          'print(sorted(m for m in ("rclpy", "numpy", "numba") if m in sys.modules))'],
         capture_output=True, text=True, timeout=60)
     assert probe.stdout.strip() == '[]', probe
     setup = (pathlib.Path(__file__).resolve().parents[1] / 'setup.py').read_text()
-    assert "'climb_planner_node = climb_planner.entry:node'" in setup
+    assert "'climb_planner_node = climb_planner.ros.entry:node'" in setup

@@ -8,7 +8,8 @@ every wait blocks on an answer or on the node's own lines.
 import signal
 import time
 
-from climb_planner import messages, solve_climb
+from climb_planner import solve_climb
+from climb_planner.ros import messages
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np

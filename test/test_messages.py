@@ -8,7 +8,8 @@ import subprocess
 import sys
 
 from builtin_interfaces.msg import Time
-from climb_planner import ClimbSolution, ClimbStatus, messages, poses, solve_climb
+from climb_planner import ClimbSolution, ClimbStatus, solve_climb
+from climb_planner.ros import diagnostics, messages, poses
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Path
 import numpy as np
@@ -201,7 +202,7 @@ def test_the_last_pose_is_the_final_state_in_metres(solution):
 
 
 def test_health_levels_and_values(solution):
-    health = messages.PlannerHealth()
+    health = diagnostics.PlannerHealth()
     status = health.status('climb_planner: planner', '/climb_planner')
     assert (status.level, status.message) == (DiagnosticStatus.OK, 'no plan yet')
     settings = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0,
@@ -322,7 +323,7 @@ def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
 
     def word():
         return text[:rng.integers(0, 41)]
-    health = messages.PlannerHealth()
+    health = diagnostics.PlannerHealth()
     health.record({'target_altitude': 35000.0, 'nodes': 2500}, solution,
                   (seed + 1, Time(sec=5, nanosec=7)))
     statuses = [health.fields('climb_planner: planner', '/climb_planner')]
@@ -332,7 +333,7 @@ def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
     stamp = Time(sec=1_797_000_000 + seed, nanosec=999_999_999 - seed)
     reference = reference_diagnostics(stamp, statuses)
     assert reference.status[0] == health.status('climb_planner: planner', '/climb_planner')
-    assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)
+    assert_same_cdr(diagnostics.diagnostics_bytes(stamp, statuses), reference)
 
 
 @pytest.mark.parametrize('frame_id', ['carte_\u00e9', '\u5730\u56f3', 'odom_\U0001f6e9',
@@ -352,15 +353,15 @@ def test_non_ascii_diagnostics_are_utf8_as_rclpy_writes_them(solution):
                 for k in range(5)]
     stamp = Time(sec=3, nanosec=4)
     reference = reference_diagnostics(stamp, statuses)
-    assert_same_cdr(messages.diagnostics_bytes(stamp, statuses), reference)
+    assert_same_cdr(diagnostics.diagnostics_bytes(stamp, statuses), reference)
 
 
 def test_the_bytes_self_check_passes_here_and_catches_a_wrong_layout(monkeypatch):
-    assert messages.cdr_mismatches() == []
+    assert diagnostics.cdr_mismatches() == []
     right = messages.trajectory_bytes
     monkeypatch.setattr(messages, 'trajectory_bytes',
                         lambda solution, plan: b'\x00\x00' + right(solution, plan)[2:])
-    assert messages.cdr_mismatches() == ['~/trajectory']
+    assert diagnostics.cdr_mismatches() == ['~/trajectory']
 
 
 @pytest.mark.parametrize('target, extra', [

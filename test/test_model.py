@@ -2,7 +2,7 @@
 
 import dataclasses
 
-from climb_planner.model import AircraftParameters, evaluate, PAPER_AIRCRAFT
+from climb_planner.numerics.model import AircraftParameters, evaluate, PAPER_AIRCRAFT
 import numpy as np
 import pytest
 import references

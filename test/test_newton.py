@@ -1,9 +1,10 @@
 """The paths of Newton and of the solve that the common cases never take, each produced."""
 
-from climb_planner import ClimbStatus, PAPER_AIRCRAFT, solve_climb, solver
-from climb_planner.guess import straight_line_guess
-from climb_planner.inputs import Problem
-from climb_planner.newton import MIN_STEP, Outcome, run_newton, SUFFICIENT_DECREASE
+from climb_planner import ClimbStatus, PAPER_AIRCRAFT, solve_climb
+from climb_planner.numerics import solver
+from climb_planner.numerics.guess import straight_line_guess
+from climb_planner.numerics.inputs import Problem
+from climb_planner.numerics.newton import MIN_STEP, Outcome, run_newton, SUFFICIENT_DECREASE
 import numpy as np
 import pytest
 import references
@@ -113,7 +114,7 @@ def test_a_warm_start_that_fails_in_newton_falls_back_to_the_ladder(monkeypatch)
             return Outcome(ClimbStatus.STALLED, 1, 1.0, 1.0, (1.0,), -1)
         return run_newton(problem_, u, contraction)
     monkeypatch.setattr(solver, 'run_newton', failing_first)
-    monkeypatch.setattr('climb_planner.guess.run_newton', failing_first)
+    monkeypatch.setattr('climb_planner.numerics.guess.run_newton', failing_first)
     again = solve_climb(35000.0, 960.0, 40.0, initial_guess=cold)
     assert again.converged and not again.warm_start
     assert calls[0] == 10000 and 156 in calls and 1250 in calls   # then the whole ladder

@@ -4,8 +4,9 @@ import pathlib
 import subprocess
 import sys
 
-from climb_planner import messages, poses, solve_climb
-from climb_planner.client import plan_request
+from climb_planner import solve_climb
+from climb_planner.ros import messages, poses
+from climb_planner.ros.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
@@ -384,7 +385,8 @@ kept = keep_freed_memory() if sys.argv[1] == 'kept' else None     # before numpy
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from climb_planner import cdr, messages, solve_climb
+from climb_planner import solve_climb
+from climb_planner.ros import cdr, messages
 
 solution = solve_climb(35000.0, 960.0, 40.0)
 DIMS = (('t,h,gamma,V,x', 5, 5_000_005), ('sample', 1_000_001, 1_000_001))

@@ -2,8 +2,8 @@
 
 import math
 
-from climb_planner import parameters
-from climb_planner.parameters import DECLARED_PARAMETERS, DOUBLE_PARAMETERS
+from climb_planner.ros import parameters
+from climb_planner.ros.parameters import DECLARED_PARAMETERS, DOUBLE_PARAMETERS
 import pytest
 
 

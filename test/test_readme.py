@@ -9,7 +9,8 @@ import shlex
 import subprocess
 
 from builtin_interfaces.msg import Time
-from climb_planner import messages, solve_climb
+from climb_planner import solve_climb
+from climb_planner.ros import messages
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterValue
 from rosnode import PAPER, tool_command

@@ -6,10 +6,10 @@ import subprocess
 import sys
 
 from climb_planner import ClimbStatus, MAX_NODES, PAPER_AIRCRAFT, solve_climb
-from climb_planner.guess import straight_line_guess
-from climb_planner.inputs import Problem
-from climb_planner.newton import run_newton
-from climb_planner.schemes import SCHEMES
+from climb_planner.numerics.guess import straight_line_guess
+from climb_planner.numerics.inputs import Problem
+from climb_planner.numerics.newton import run_newton
+from climb_planner.numerics.schemes import SCHEMES
 import numpy as np
 import pytest
 import references

@@ -24,8 +24,8 @@ import threading
 
 import numpy as np
 
-from ._jit import kernel
 from .schemes import march
+from .._jit import kernel
 
 #: H is sampled at gamma(0) = -pi/2 + j pi / (SAMPLE_COUNT - 1) [rad], j = 0..SAMPLE_COUNT - 1.
 SAMPLE_COUNT = 33

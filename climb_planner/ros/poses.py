@@ -7,16 +7,15 @@ REP 103 wants) and its orientation the pitch gamma: a rotation of -gamma about
 +y, the quaternion (0, -sin(gamma / 2), 0, cos(gamma / 2)), so a climb points
 the pose's x axis up. ``cdr.path`` writes them as a nav_msgs/Path.
 
-Kernels (``_jit``), one pass over the poses, where numpy took a dozen array
-operations: with ``cdr.path``, 500 poses ~15 us against ~37 (in a node between
-plans, its caches cold, ~70 against ~170). No ROS here.
+Kernels (``_jit``): one pass over the poses, not a dozen array operations
+(docs/benchmarks.md). No ROS here.
 """
 
 import math
 
 import numpy as np
 
-from ._jit import kernel
+from .._jit import kernel
 
 #: ~/path positions are metres (REP 103); the solver's are feet.
 METRES_PER_FOOT = 0.3048

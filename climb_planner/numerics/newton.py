@@ -35,10 +35,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import kernel
 from .result import ClimbStatus
 from .schemes import EULER, euler_step, RK4, rk4_step, RK8, rk8_step, STEP_SCRATCH
 from .sweep import back_substitute, forward_step
+from .._jit import kernel
 
 #: Damped Newton: a step of length lam is accepted when the residual falls to
 #: at most (1 - SUFFICIENT_DECREASE * lam) times the last one; otherwise lam is

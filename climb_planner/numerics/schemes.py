@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
 from .model import rhs_and_jacobian
+from .._jit import kernel
 
 
 def uniform_grid(end, nodes):

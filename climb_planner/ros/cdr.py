@@ -1,13 +1,11 @@
 """The node's two topics written (and ~/trajectory read) as CDR bytes, at array speed.
 
-Building Python message objects costs ~20 us a pose and rclpy then walks them
+Building Python message objects costs ~20 us a pose, and rclpy then walks them
 again to serialise; the layouts are fixed, so they are written here and the
 publisher sends the bytes as they are (``Publisher.publish`` takes ``bytes``):
 a Float64MultiArray is its header (cached) joined with its rows; a nav_msgs/Path
-is written pose by pose by a kernel (``_jit``; with the poses' own, ``poses``,
-a ~/path of 500 poses takes ~15 us and of 10001 ~0.25 ms, where a dozen numpy
-operations a message took ~40 us and ~0.35 ms, and about three times that in a
-node between plans, its caches cold). The output is
+is written pose by pose by a kernel (``_jit``; the poses' own: ``poses``).
+The figures are in docs/benchmarks.md. The output is
 what ``rclpy.serialization.serialize_message`` gives for the same message
 objects, byte for byte except the padding, which rclpy leaves uninitialised and
 this writes as zeros (tested).
@@ -32,7 +30,7 @@ import struct
 
 import numpy as np
 
-from ._jit import kernel
+from .._jit import kernel
 
 #: The encapsulation header of little-endian plain CDR.
 ENCAPSULATION = b'\x00\x01\x00\x00'

@@ -328,9 +328,7 @@ def solve_climb(target_altitude, initial_speed, horizon, *,
         residual_history=history, solve_time_s=time.perf_counter() - started,
         scheme=scheme, warm_start=plan.warm,
         coarse_iterations=before + plan.coarse_iterations,
-        # Only a failed plan reports the bound (a converged one may have surveyed its grid).
-        highest_reachable=(None if bound is None or status is ClimbStatus.CONVERGED
-                           else bound[0]),
+        highest_reachable=None if bound is None else bound[0],
         contraction=float(contraction[0]),
         climb=problem.climb,
         other_climb_gamma0=plan.other_climb_gamma0 if status is ClimbStatus.CONVERGED else None,

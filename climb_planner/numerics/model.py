@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from . import rules
-from ._jit import kernel
+from .._jit import kernel
 
 #: The states, in the paper's order u1..u4, and their units.
 STATE_NAMES = ('h', 'gamma', 'V', 'x')

@@ -1,18 +1,13 @@
-"""The ``climb_planner_node`` console script: stop signals handled from its first moment.
+"""SIGINT and SIGTERM for the nodes: acted on from a thread of their own, never raised.
 
-This module imports nothing heavy: it installs the SIGINT/SIGTERM handlers
-before rclpy, numpy and numba are imported (about half a second), so that a
-signal in that window is not lost. That matters for a node started with ``&``
-by a non-interactive shell, which starts it with SIGINT ignored. The process's
-malloc settings come next, before any import starts a thread (``memory``).
+Light on purpose (the standard library only): the console scripts (``entry``)
+install these handlers before rclpy, numpy and numba are imported.
 """
 
 import os
 import signal
 import sys
 import threading
-
-from .memory import keep_freed_memory
 
 
 def _ignore(number, frame):
@@ -96,29 +91,3 @@ class StopSignals:
     def wait(self):
         """Block until ``set`` was called."""
         self._stopped.wait()
-
-
-def _signals():
-    """Install the stop signals and the malloc settings, then watch for signals."""
-    signals = StopSignals()
-    keep_freed_memory()             # before any thread exists (``memory``)
-    signals.watch()
-    return signals
-
-
-def node():
-    """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
-    signals = _signals()
-    from .node import main          # rclpy, numpy, numba: a stop now ends the process at once
-    return main(signals=signals)
-
-
-def lifecycle_node():
-    """Console script ``climb_planner_lifecycle_node``: the managed planner (``managed``)."""
-    signals = _signals()
-    from .managed import main       # as ``node``
-    return main(signals=signals)
-
-
-if __name__ == '__main__':
-    sys.exit(node())

@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
 from .newton import run_newton
 from .result import ClimbStatus
 from .schemes import EULER, ORDERS, prolong_rk8, RK4, RK8, uniform_grid
+from .._jit import kernel
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
 #: first pivot of the sweep (d V cos gamma) vanishes.

@@ -22,41 +22,29 @@ objects. The parameters are read once after each change, not in every plan.
 """
 
 import contextlib
-import os
-import sys
 import threading
 import time
 import traceback
-from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import MultiThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle.publisher import LifecyclePublisher
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
-from rclpy.signals import SignalHandlerOptions
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_msgs.msg import Float64MultiArray
 
-from . import feasibility, messages, parameters, precompile
-from ._jit import INTERPRETED_BECAUSE, numba
-from .entry import StopSignals
-from .memory import keep_freed_memory
-from .model import AircraftParameters
-from .parameters import AIRCRAFT_PARAMETERS, AIRCRAFT_PREFIX, DECLARED_PARAMETERS
-from .parameters import DOUBLE_PARAMETERS, SOLVER_PARAMETERS
-from .solver import solve_climb
+from . import diagnostics, feasibility, messages
+from .node_parameters import PlannerParameters
+from .. import precompile
+from .._jit import INTERPRETED_BECAUSE, numba
+from ..numerics.solver import solve_climb
 
 #: Reliable, transient-local, depth 1: late subscribers (RViz, Foxglove) get the last plan.
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
@@ -74,36 +62,6 @@ STOP_TIMEOUT = 1.5
 DIAGNOSTICS_PERIOD = 1.0
 #: Seconds between two refusal warnings; the refusals between them are counted.
 REFUSAL_LOG_PERIOD = 1.0
-#: Exit status of a start refused for a parameter value (as the CLI's invalid input).
-EXIT_INVALID_PARAMETER = 2
-#: What a start-up refusal says of where the value came from.
-_STARTUP_ORIGIN = 'given at start-up (-p, --params-file or launch)'
-
-
-class StartupError(Exception):
-    """A start-up parameter value breaks its rule; the message is the one line to print."""
-
-
-class _Settings(NamedTuple):
-    """The node's parameters as a plan uses them."""
-
-    solver: dict                    # solve_climb keywords (parameters.SOLVER_PARAMETERS)
-    aircraft: AircraftParameters
-    frame_id: str
-    path_max_poses: int
-    warm_start: bool
-
-
-def _number(parameter):
-    """Return an INTEGER parameter's value, or a STRING one's number, as a float; else None."""
-    if parameter.type_ == Parameter.Type.INTEGER:
-        return float(parameter.value)
-    if parameter.type_ == Parameter.Type.STRING:
-        try:
-            return float(parameter.value)
-        except ValueError:
-            return None
-    return None
 
 
 class _Closing(Exception):
@@ -134,7 +92,7 @@ class _RefusalLog:
         self._last, self._skipped = now, 0
 
 
-class ClimbPlannerNode(Node):
+class ClimbPlannerNode(PlannerParameters, Node):
     """Serve climb plans: ``~/plan`` in, ``~/trajectory`` and ``~/path`` out.
 
     Made in two steps: the constructor declares the parameters (raising
@@ -163,7 +121,7 @@ class ClimbPlannerNode(Node):
         except BaseException:
             self.destroy_node()
             raise
-        self._health = messages.PlannerHealth()
+        self._health = diagnostics.PlannerHealth()
         self._health_lock = threading.Lock()
         self._refused = _RefusalLog(self.get_logger())
         self._plans = 0
@@ -188,47 +146,6 @@ class ClimbPlannerNode(Node):
                                    (Float64MultiArray, '~/envelope')))
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 
-    def _declare_parameters(self):
-        """Declare every parameter; refuse a start-up value that breaks its rule (StartupError).
-
-        An integer given for a double parameter (``-p initial_altitude:=1000``)
-        is taken as that double, as a request's fields are. Start-up values for
-        names this node does not have are reported, not refused: one params
-        file often serves many nodes. A managed node keeps the default of a
-        refused value instead, and its ``configure`` fails until the
-        parameter is set (``_refuse``).
-        """
-        # rclpy's start-up values by name (Node keeps them there for declare_parameter;
-        # without it, rclpy's own type check refuses an integer for a double).
-        given = getattr(self, '_parameter_overrides', {})
-        for name in DOUBLE_PARAMETERS & given.keys():
-            given[name] = self._as_doubles([given[name]])[0]
-        refusals = {}                   # kept once declared (a declaration counts as a change)
-        for name, (default, description, ranges) in DECLARED_PARAMETERS.items():
-            if name in given:
-                value, expected = given[name], Parameter.Type.from_parameter_value(default)
-                if value.type_ != expected:
-                    refusals[name] = (f'parameter {name} must be of type '
-                                      f'{expected.name.lower()}, got {value.value!r} '
-                                      f'({value.type_.name.lower()}), {_STARTUP_ORIGIN}')
-                elif not (result := self._check_parameters([value])).successful:
-                    refusals[name] = f'parameter {name}: {result.reason}, {_STARTUP_ORIGIN}'
-                if name in refusals:
-                    self._refuse(given, name, refusals[name])
-            self.declare_parameter(name, default,
-                                   ParameterDescriptor(description=description, **ranges))
-        for name in sorted(name for name in given if not self.has_parameter(name)):
-            self.get_logger().warning(f'start-up parameter {name!r} is not a parameter of '
-                                      'this node: ignored')
-        self._refusals = refusals
-
-    def _refuse(self, given, name, reason):
-        """Refuse a start-up value: StartupError, or (managed) the default until it is set."""
-        if not self._managed:
-            raise StartupError(reason)
-        self.get_logger().error(reason + '; configure fails until it is set')
-        del given[name]
-
     def make_ready(self):
         """Make every kernel ready, check the bytes, then serve (services, timer): 'ready'."""
         self._prepare()
@@ -240,7 +157,7 @@ class ClimbPlannerNode(Node):
         """Make every kernel ready (compiled or loaded), check the bytes written for topics."""
         seconds = precompile.precompile()
         self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
-        mismatches = messages.cdr_mismatches()
+        mismatches = diagnostics.cdr_mismatches()
         if mismatches:
             self._as_bytes = False
             self.get_logger().warning(
@@ -270,64 +187,6 @@ class ClimbPlannerNode(Node):
         self._interfaces.append(self.create_timer(
             DIAGNOSTICS_PERIOD, self._tick, callback_group=MutuallyExclusiveCallbackGroup(),
             clock=Clock(clock_type=ClockType.STEADY_TIME)))
-
-    def _as_doubles(self, parameter_list):
-        """Take an integer or a number's text given for a double parameter as that double.
-
-        (A pre-set callback.) The text: ``ros2 param set ... 1e-9`` and ``ros2
-        param load`` of ``1.0e-10`` send these as strings (ros2/ros2cli#834);
-        a text that is not a number stays a string, which rclpy refuses.
-        """
-        return [Parameter(p.name, Parameter.Type.DOUBLE, value)
-                if p.name in DOUBLE_PARAMETERS and (value := _number(p)) is not None else p
-                for p in parameter_list]
-
-    def _parameters_changed(self, parameter_list):
-        """Count a change of parameters: the next plan reads them again.
-
-        A value set for a parameter whose start-up value was refused (managed)
-        lifts that refusal.
-        """
-        self._changes += 1
-        for parameter in parameter_list:
-            self._refusals.pop(parameter.name, None)
-
-    def _current_settings(self):
-        """Return the _Settings of the parameters, read again only after they changed.
-
-        (Reading them costs ~50 us a plan.) A change while they are read bumps
-        the count again, so the next plan reads them afresh.
-        """
-        changes = self._changes
-        if self._settings is None or self._settings[0] != changes:
-            self._settings = (changes, _Settings(
-                {name: self.get_parameter(name).value for name in SOLVER_PARAMETERS},
-                AircraftParameters(**{name[len(AIRCRAFT_PREFIX):]: self.get_parameter(name).value
-                                      for name in AIRCRAFT_PARAMETERS}),
-                self.get_parameter('frame_id').value,
-                self.get_parameter('path_max_poses').value,
-                self.get_parameter('warm_start').value))
-        return self._settings[1]
-
-    def _check_parameters(self, parameter_list):
-        """Refuse a value of this node's own parameters that breaks its rule.
-
-        rclpy checks declared types and ranges, refuses undeclared names (all
-        but the empty one, which slips through its check: refused here), and
-        rules on its own parameters (use_sim_time, qos_overrides.*, ...).
-        """
-        for parameter in parameter_list:
-            try:
-                if parameter.name not in DECLARED_PARAMETERS:
-                    if not self.has_parameter(parameter.name):
-                        raise ValueError(f'undeclared parameter {parameter.name!r}')
-                elif parameter.type_ == Parameter.Type.NOT_SET:
-                    raise ValueError(f'{parameter.name} cannot be unset')
-                else:
-                    parameters.check(parameter.name, parameter.value)
-            except ValueError as error:
-                return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
 
     @contextlib.contextmanager
     def _work(self, request=True):
@@ -488,8 +347,8 @@ class ClimbPlannerNode(Node):
                 statuses = [self._health.fields(f'{name}: planner', name)]
                 stamp = self.get_clock().now().to_msg()
                 self._diagnostics.publish(
-                    messages.diagnostics_bytes(stamp, statuses) if self._as_bytes
-                    else messages.diagnostics_message(stamp, statuses))
+                    diagnostics.diagnostics_bytes(stamp, statuses) if self._as_bytes
+                    else diagnostics.diagnostics_message(stamp, statuses))
         except Exception:
             self.get_logger().error(traceback.format_exc())
 
@@ -504,133 +363,3 @@ class ClimbPlannerNode(Node):
             self._refused(reason)
         response.result = SetParametersResult(successful=successful, reason=reason)
         return response
-
-
-def serve(node, stop):
-    """Spin ``node`` until ``stop`` is set, then stop it in order.
-
-    ``stop`` has ``wait()`` and ``set()``: an ``entry.StopSignals`` or a
-    ``threading.Event``.
-
-    The executor spins in a thread of its own, one ``spin_once`` at a time
-    until told to stop: a guard condition of the node wakes it for that. (No
-    ``spin_until_future_complete``: in rclpy 7.1 it adds a done-callback to its
-    future at every wake, and a node spinning for months would grow without
-    bound.) The calling thread only waits on ``stop``. Stopping: no new
-    callbacks are dispatched, the callbacks of the node still running (a plan)
-    get up to STOP_TIMEOUT s to finish, then the executor is shut down. The
-    caller destroys the node afterwards: never while an executor thread may
-    still use it.
-
-    Returns
-    -------
-    (int, bool)
-        Exit status (1 when the executor failed) and whether the node was idle
-        when it stopped.
-    """
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    spinning = True
-    wake = node.create_guard_condition(lambda: None, MutuallyExclusiveCallbackGroup())
-    failed = []
-
-    def spin():
-        try:
-            while spinning and executor.context.ok():
-                executor.spin_once()
-        except BaseException:       # a broken executor must stop the process, not hang it
-            node.get_logger().fatal(traceback.format_exc())
-            failed.append(True)
-        stop.set()                  # also when rclpy was shut down from outside
-
-    spinner = threading.Thread(target=spin, name='executor')
-    spinner.start()
-    try:
-        stop.wait()
-    finally:
-        spinning = False
-        wake.trigger()
-        spinner.join()
-        idle = node.close(STOP_TIMEOUT)
-        if idle:
-            # rclpy 7.1's shutdown skips its wait for the callbacks already handed to its
-            # threads, and destroys the guard condition they trigger when they end ("The
-            # following exception was never retrieved: cannot use Destroyable"). Let them
-            # run out first: each finds the node closed and does nothing.
-            pool = getattr(executor, '_executor', None)
-            if pool is not None:
-                pool.shutdown(wait=True)
-        executor.shutdown()
-        node.destroy_guard_condition(wake)
-    return (1 if failed else 0), idle
-
-
-def _abandon_start(node):
-    """Return what a stop during compilation does: end the helper, the node, then the process."""
-    def abandon():
-        precompile.stop_helper()
-        node.destroy_node()
-        rclpy.try_shutdown()
-        sys.stderr.flush()
-        os._exit(0)
-    return abandon
-
-
-def main(args=None, signals=None, make=None):
-    """Run the node until SIGINT or SIGTERM; return the exit status (0 after a signal).
-
-    ``signals`` is the ``entry.StopSignals`` the console script installed first
-    thing (one is installed here otherwise). The start: rclpy and the node with
-    its parameters (a start-up value that breaks its rule ends it here with
-    exit status 2, before any compiling); then the kernels, during which a
-    stop ends the process at once (``_abandon_start``); then ``make_ready``. A stop
-    during the other steps is acted on when the step ends.
-
-    ``make(signals)`` builds a managed node instead (``managed``): it spins
-    from its start, its transitions make it ready, and a stop takes it to
-    finalized (``finish``) before it is destroyed.
-    """
-    if signals is None:
-        signals = StopSignals()
-        keep_freed_memory()
-        signals.watch()
-    if not signals.phase(None):
-        return 0
-    node = None
-    status, idle = 0, True
-    try:
-        try:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-            node = ClimbPlannerNode() if make is None else make(signals)
-        except (StartupError, ParameterException, InvalidQosOverridesError,
-                _rclpy.RCLError) as error:
-            rclpy.logging.get_logger('climb_planner').fatal(
-                'start refused: ' + ' '.join(str(error).split()))
-            return EXIT_INVALID_PARAMETER
-        if make is None:
-            if signals.phase(_abandon_start(node)):
-                precompile.precompile()
-            if not signals.phase(None):
-                return 0
-            node.make_ready()
-        status, idle = serve(node, signals)
-        if idle:
-            node.finish()
-    finally:
-        if node is not None:
-            if not idle:
-                node.get_logger().warning(
-                    f'stopping with a plan still running after {STOP_TIMEOUT:g} s')
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if not idle:
-        # A worker thread is still solving; its result has nowhere to go, and
-        # waiting for it would hold up the exit.
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(status)
-    return status
-
-
-if __name__ == '__main__':
-    sys.exit(main())

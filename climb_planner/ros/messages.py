@@ -1,13 +1,14 @@
 """ClimbSolution <-> ROS messages, and the ~/plan request and reason formats. Pure functions.
 
 The node's topics are written as CDR bytes (``cdr``), the bytes rclpy would
-serialise from message objects (but for zeroed padding): the two plan topics at
-array speed, /diagnostics without building a message object per request.
+serialise from message objects (but for zeroed padding), at array speed;
+/diagnostics: ``diagnostics``.
 
 ``~/trajectory`` (std_msgs/Float64MultiArray), row-major, data_offset 0::
 
     layout.dim[0] = {label: 't,h,gamma,V,x', size: 5, stride: 5 (N + 1)}
     layout.dim[1] = {label: 'sample', size: N + 1, stride: N + 1}
+    layout.dim[2] = {label: 'plan=<number>', size: 1, stride: 1}   (a published plan's)
     data = [t_0..t_N, h_0..h_N, gamma_0..gamma_N, V_0..V_N, x_0..x_N]
 
 in s, ft, rad, ft/s, ft (the paper's units). ``~/path`` (nav_msgs/Path) is SI,
@@ -21,18 +22,16 @@ import array
 import re
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import ParameterType
-from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import cdr, poses
-from .inputs import check_input, REQUIRED_INPUTS
-from .model import STATE_NAMES
-from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
+from ..numerics.inputs import check_input, REQUIRED_INPUTS
+from ..numerics.model import STATE_NAMES
+from ..numerics.result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
@@ -293,7 +292,8 @@ def plan_reason(plan_number, stamp, solution):
             f'nodes={solution.nodes} scheme={solution.scheme} '
             f'warm_start={"yes" if solution.warm_start else "no"} '
             f'coarse_iterations={solution.coarse_iterations} climb={solution.climb} '
-            f'other_climb_gamma0={solution.other_climb_gamma0!r}; '
+            f'other_climb_gamma0={solution.other_climb_gamma0!r} '
+            f'highest_reachable={solution.highest_reachable!r}; '
             f'final at t={float(solution.t[-1])!r} s: '
             f"gamma={final['gamma']!r} rad, V={final['V']!r} ft/s, x={final['x']!r} ft")
 
@@ -371,8 +371,12 @@ def solution_from_messages(reason, trajectory):
         solve_time_s=float(fields['solve_time_s']),
         scheme=fields['scheme'], warm_start=fields['warm_start'] == 'yes',
         coarse_iterations=int(fields['coarse_iterations']), climb=fields['climb'],
-        other_climb_gamma0=(None if fields['other_climb_gamma0'] == 'None'
-                            else float(fields['other_climb_gamma0'])), **arrays)
+        other_climb_gamma0=_float_or_none(fields['other_climb_gamma0']),
+        highest_reachable=_float_or_none(fields['highest_reachable']), **arrays)
+
+
+def _float_or_none(text):
+    return None if text == 'None' else float(text)
 
 
 def matches(reason, trajectory):
@@ -381,121 +385,6 @@ def matches(reason, trajectory):
         return trajectory_plan(trajectory) == int(parse_reason(reason)['plan'])
     except (ValueError, KeyError):
         return False
-
-
-class PlannerHealth:
-    """The planner's DiagnosticStatus: the outcome of its last plan and its counts.
-
-    Level OK (no plan yet, or the last plan converged), WARN (the last plan did
-    not converge: unreachable, stalled, ...) or ERROR (the last request met an
-    internal error). An invalid request is the caller's error: it is counted as
-    refused but leaves the level as it was.
-    """
-
-    def __init__(self):
-        self.served = 0
-        self.refused = 0
-        self.level = DiagnosticStatus.OK
-        self.message = 'no plan yet'
-        self.last = {}          # key -> text, of the last request that reached the solver
-        self.plan = {}          # plan number and stamp of the last published plan
-        self.notes = {}         # key -> text: how the node runs (e.g. its kernels)
-
-    def record(self, settings, solution, plan, error=None):
-        """Note one answered request.
-
-        Parameters
-        ----------
-        settings : dict or None
-            ``solve_climb`` keywords of the request (None: it was invalid).
-        solution : ClimbSolution or None
-        plan : (int, builtin_interfaces/Time) or None
-            Number and stamp of the plan published for it.
-        error : str, optional
-            The reason of an internal error.
-        """
-        if plan is None:
-            self.refused += 1
-        else:
-            self.served += 1
-            self.plan = {'plan': str(plan[0]), 'stamp': stamp_text(plan[1])}
-        if error is not None:
-            self.level, self.message = DiagnosticStatus.ERROR, error
-        elif solution is not None:
-            self.level, self.message = ((DiagnosticStatus.OK, f'plan {plan[0]} converged')
-                                        if solution.converged
-                                        else (DiagnosticStatus.WARN, failure_reason(solution)))
-        if settings is not None:
-            self.last = {_with_unit(name): str(value) for name, value in settings.items()}
-        if solution is not None:
-            self.last.update({'status': solution.status.value,
-                              'iterations': str(solution.iterations),
-                              'steps used': str(solution.nodes),
-                              'error_estimate': repr(float(solution.error_estimate)),
-                              'solve_time [s]': repr(float(solution.solve_time_s)),
-                              'gamma(0) [rad]': repr(float(solution.gamma[0]))})
-
-    def fields(self, name, hardware_id):
-        """Return the DiagnosticStatus ``name`` as (level, name, message, hardware_id, values).
-
-        ``level`` is an int, ``values`` a list of (key, value): what
-        ``diagnostics_bytes`` writes and ``status`` builds.
-        """
-        values = {'plans served': str(self.served), 'plans refused': str(self.refused),
-                  **self.notes, **self.plan, **self.last}
-        return self.level[0], name, self.message, hardware_id, list(values.items())
-
-    def status(self, name, hardware_id):
-        """Return the DiagnosticStatus ``name`` (e.g. '/<node>: planner') as a message."""
-        return diagnostics_message(Time(), [self.fields(name, hardware_id)]).status[0]
-
-
-def diagnostics_bytes(stamp, statuses):
-    """Return a CDR diagnostic_msgs/DiagnosticArray of ``PlannerHealth.fields`` tuples."""
-    return cdr.diagnostic_array((stamp.sec, stamp.nanosec), statuses)
-
-
-def diagnostics_message(stamp, statuses):
-    """Return what ``diagnostics_bytes`` writes as a DiagnosticArray object."""
-    message = DiagnosticArray(status=[
-        DiagnosticStatus(level=bytes((level,)), name=name, message=text,
-                         hardware_id=hardware_id,
-                         values=[KeyValue(key=key, value=value) for key, value in values])
-        for level, name, text, hardware_id, values in statuses])
-    message.header.stamp = stamp
-    return message
-
-
-def cdr_mismatches():
-    """Return the topics whose ``*_bytes`` the active RMW does not read as their objects.
-
-    Each topic's writer is checked on a small message (odd lengths, a non-ASCII
-    frame id and diagnostic text): its bytes must be as long as the RMW's own
-    serialisation of the message object and deserialise to that object. An
-    empty list: the bytes are what this RMW sends.
-    """
-    t = np.array([0.0, 0.25, 1.0])
-    sample = ClimbSolution(t=t, h=1000.0 * t + 1.5, gamma=0.3 - t, V=900.0 + t, x=2.0 * t,
-                           converged=True, status=ClimbStatus.CONVERGED, message='',
-                           iterations=1, residual=0.0, update=0.0)
-    stamp = Time(sec=1_700_000_001, nanosec=999_999_937)
-    statuses = [(1, '/ns/planner: planner', 'hauteur atteinte \u2713', '/ns/planner',
-                 [('\u0394h [ft]', '3.5'), ('k', '')])]
-    pairs = {'~/trajectory': (trajectory_bytes(sample, 1), trajectory_message(sample, 1)),
-             '~/path': (path_bytes(sample, stamp, 'carte_\u00e9', 2),
-                        path_message(sample, stamp, 'carte_\u00e9', 2)),
-             '/diagnostics': (diagnostics_bytes(stamp, statuses),
-                              diagnostics_message(stamp, statuses))}
-    mismatches = []
-    for topic, (data, message) in pairs.items():
-        try:
-            same = (len(data) == len(serialize_message(message))
-                    and deserialize_message(data, type(message)) == message)
-        except Exception:       # bytes the RMW cannot read at all
-            same = False
-        if not same:
-            mismatches.append(topic)
-    return mismatches
 
 
 def _with_unit(name):

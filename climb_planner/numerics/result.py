@@ -92,7 +92,9 @@ class ClimbSolution:
     warm_start : bool
         Whether Newton started from the caller's ``initial_guess``.
     highest_reachable : float or None
-        When the solve failed: the highest h(t_f) [ft] any gamma(0) reaches.
+        The highest h(t_f) [ft] any gamma(0) reaches on the plan's grid, when
+        the solve surveyed it: always when it failed, and when Newton from the
+        ladder missed the climb (None otherwise).
     contraction : float
         Newton's quadratic-convergence constant c as measured by this solve
         (``newton``; 0: not measured). A warm start from this plan starts with it.

@@ -19,7 +19,7 @@ Both services take ``rcl_interfaces/srv/SetParametersAtomically`` requests, as
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .messages import parse_request, RequestError
-from .reach import DEFAULT_ACCURACY, envelope, reachable_band, shortest_horizon
+from ..numerics.reach import DEFAULT_ACCURACY, envelope, reachable_band, shortest_horizon
 
 REACH_FIELDS = {'initial_speed': 'double', 'horizon': 'double', 'target_altitude': 'double',
                 'initial_altitude': 'double', 'initial_x': 'double', 'accuracy': 'double'}

@@ -34,7 +34,8 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
-from .node import _abandon_start, ClimbPlannerNode, main as run_node
+from .node import ClimbPlannerNode
+from .run import _abandon_start, main as run_node
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 

@@ -28,9 +28,9 @@ them, at most RK8_GROWTH times them) and solves there, seeded by the pilot
 
 import math
 
-from ._jit import kernel
 from .guess import resample
 from .schemes import ORDERS, RK8
+from .._jit import kernel
 
 #: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4, rk8).
 PILOT_NODES = (1000, 16, 4)

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from .._jit import kernel
 
 
 class SingularStepError(ArithmeticError):

@@ -18,9 +18,9 @@ import sys
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 
-from . import rules
-from .inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
-from .model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
+from ..numerics import rules
+from ..numerics.inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
+from ..numerics.model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
 
 _LARGEST = sys.float_info.max
 _SMALLEST = 5e-324                  # the least positive double: x > 0 <=> x >= _SMALLEST
