@@ -77,9 +77,11 @@ def test_every_request_finds_its_kernels_compiled():
     assert result['after'] == result['before']
     compiled = {name for name, count in result['before'].items() if count}
     assert {'climb_planner.' + name for name in (
-        'newton._newton', 'newton._linearise_euler', 'newton._residual_rk4',
-        'landscape._run', 'newton._residual_rk8', 'schemes.prolong_rk8',
-        'sweep.back_substitute', 'poses._fill_poses', 'cdr._path_message')} <= compiled
+        'numerics.newton._newton', 'numerics.newton._linearise_euler',
+        'numerics.newton._residual_rk4', 'numerics.landscape._run',
+        'numerics.newton._residual_rk8', 'numerics.schemes.prolong_rk8',
+        'numerics.sweep.back_substitute', 'ros.poses._fill_poses',
+        'ros.cdr._path_message')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache).
     assert all(count <= 1 for count in result['before'].values()), result['before']
 

@@ -14,10 +14,8 @@ from . import rules
 from .climbs import CLIMBS
 from .schemes import SCHEMES
 
-#: Working memory of a solve per time step: u and the previous iterate (8
-#: doubles), sweep coefficients m, z (8) and t (1), 8 bytes each.
-BYTES_PER_NODE = 17 * 8
-#: Largest accepted ``nodes`` (time steps): about 136 MB of working memory.
+#: Largest accepted ``nodes`` (time steps): about 136 MB of working memory (u and
+#: the previous iterate, the sweep coefficients m and z, and t: 17 doubles a step).
 MAX_NODES = 1_000_000
 #: Largest accepted ``max_iterations``.
 MAX_ITERATIONS_CAP = 1000

@@ -11,7 +11,7 @@ error the 2N-to-4N change then bounds.
 """
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -136,8 +136,9 @@ def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
     return result
 
 
-def reachable_band(initial_speed, horizon, *, initial_altitude=0.0, initial_x=0.0,
-                   accuracy=DEFAULT_ACCURACY, aircraft=None):
+def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: float = 0.0,
+                   initial_x: float = 0.0, accuracy: float = DEFAULT_ACCURACY,
+                   aircraft: Optional[AircraftParameters] = None) -> Band:
     """Return the ``Band`` of final altitudes [ft] reachable in ``horizon`` [s] from V0 [ft/s].
 
     Raises ValueError on invalid input (the field and its rule) and when the
@@ -231,8 +232,11 @@ def shortest_horizons(constants, targets, v0, h0, x0, accuracy, limit=SHORTEST_H
     return horizon, gamma0
 
 
-def shortest_horizon(target_altitude, initial_speed, *, initial_altitude=0.0, initial_x=0.0,
-                     accuracy=DEFAULT_ACCURACY, aircraft=None, limit=SHORTEST_HORIZON_LIMIT):
+def shortest_horizon(target_altitude: float, initial_speed: float, *,
+                     initial_altitude: float = 0.0, initial_x: float = 0.0,
+                     accuracy: float = DEFAULT_ACCURACY,
+                     aircraft: Optional[AircraftParameters] = None,
+                     limit: float = SHORTEST_HORIZON_LIMIT) -> Horizon:
     """Return the ``Horizon``: the least t_f [s] at which ``target_altitude`` [ft] is reachable.
 
     From V0 = ``initial_speed`` [ft/s] and h0 = ``initial_altitude`` [ft]: for a
@@ -271,8 +275,10 @@ def _grid(name, values):
     return array
 
 
-def envelope(speeds, horizons, *, initial_altitude=0.0, initial_x=0.0,
-             accuracy=DEFAULT_ACCURACY, altitudes=(), aircraft=None):
+def envelope(speeds: Sequence[float], horizons: Sequence[float], *,
+             initial_altitude: float = 0.0, initial_x: float = 0.0,
+             accuracy: float = DEFAULT_ACCURACY, altitudes: Sequence[float] = (),
+             aircraft: Optional[AircraftParameters] = None) -> Envelope:
     """Map the highest reachable altitude over speeds [ft/s] x horizons [s].
 
     Returns an ``Envelope``: ``highest`` and ``gamma0`` of shape (len(speeds),

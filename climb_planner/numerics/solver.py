@@ -15,7 +15,7 @@ reachable (``reach``). Inputs and defaults: ``inputs``; the result: ``result``.
 
 import math
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -206,13 +206,15 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
     return plan, before
 
 
-def solve_climb(target_altitude, initial_speed, horizon, *,
-                initial_altitude=DEFAULTS['initial_altitude'], initial_x=DEFAULTS['initial_x'],
-                nodes=DEFAULTS['nodes'], accuracy=DEFAULTS['accuracy'],
-                tolerance=DEFAULTS['tolerance'],
-                residual_tolerance=DEFAULTS['residual_tolerance'],
-                max_iterations=DEFAULTS['max_iterations'], scheme=DEFAULTS['scheme'],
-                climb=DEFAULTS['climb'], aircraft=None, initial_guess=None):
+def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
+                initial_altitude: float = DEFAULTS['initial_altitude'],
+                initial_x: float = DEFAULTS['initial_x'], nodes: int = DEFAULTS['nodes'],
+                accuracy: float = DEFAULTS['accuracy'], tolerance: float = DEFAULTS['tolerance'],
+                residual_tolerance: float = DEFAULTS['residual_tolerance'],
+                max_iterations: int = DEFAULTS['max_iterations'],
+                scheme: str = DEFAULTS['scheme'], climb: str = DEFAULTS['climb'],
+                aircraft: Optional[AircraftParameters] = None,
+                initial_guess: Optional[ClimbSolution] = None) -> ClimbSolution:
     """Plan a climb: solve the discrete two-point problem by damped Newton + sweep.
 
     Boundary conditions: h(0) = initial_altitude, V(0) = initial_speed,

@@ -4,11 +4,13 @@ import collections
 import os
 import threading
 import time
+from typing import Optional, Sequence
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
@@ -16,6 +18,7 @@ from std_msgs.msg import Float64MultiArray
 from . import messages
 from .feasibility import envelope_arrays, parse_reach
 from .node import LATCHED, REQUESTS
+from ..numerics.result import ClimbSolution
 
 
 class CallError(RuntimeError):
@@ -117,7 +120,7 @@ class PlannerClient:
     #: Trajectories kept until their answer arrives (a trajectory is published first).
     KEPT = 4
 
-    def __init__(self, node, planner='/climb_planner'):
+    def __init__(self, node: Node, planner: str = '/climb_planner'):
         self.node = node
         self.planner = planner
         self._clients = {name: node.create_client(SetParametersAtomically, f'{planner}/{name}',
@@ -138,18 +141,20 @@ class PlannerClient:
             node.create_subscription(Float64MultiArray, f'{planner}/envelope',
                                      self._maps.append, deep)]
 
-    def destroy(self):
+    def destroy(self) -> None:
         """Destroy the clients and subscriptions this client made on the node."""
         for client in self._clients.values():
             self.node.destroy_client(client)
         for subscription in self._subscriptions:
             self.node.destroy_subscription(subscription)
 
-    def wait_for_planner(self, timeout=30.0):
+    def wait_for_planner(self, timeout: float = 30.0) -> bool:
         """Block until the planner's services answer this client; False after ``timeout`` s."""
         return all(self._wait_answering(name, timeout) for name in self._clients)
 
-    def plan_async(self, target_altitude=None, initial_speed=None, horizon=None, **fields):
+    def plan_async(self, target_altitude: Optional[float] = None,
+                   initial_speed: Optional[float] = None, horizon: Optional[float] = None,
+                   **fields) -> Future:
         """Request a plan; return a Future of its ClimbSolution (or a CallError).
 
         target_altitude [ft], initial_speed [ft/s], horizon [s]; ``fields`` are
@@ -168,8 +173,9 @@ class PlannerClient:
         answer.add_done_callback(lambda done: self._answered(done.result().result, result))
         return result
 
-    def plan(self, target_altitude=None, initial_speed=None, horizon=None, *, timeout=30.0,
-             **fields):
+    def plan(self, target_altitude: Optional[float] = None,
+             initial_speed: Optional[float] = None, horizon: Optional[float] = None, *,
+             timeout: float = 30.0, **fields) -> ClimbSolution:
         """Request a plan and wait for it; return the ClimbSolution or raise CallError.
 
         ``timeout`` [s] bounds the wait for the service, the answer and the
@@ -180,7 +186,7 @@ class PlannerClient:
         future = self.plan_async(target_altitude, initial_speed, horizon, **fields)
         return self._outcome(future, deadline - time.monotonic(), 'plan')
 
-    def reach(self, initial_speed, *, timeout=30.0, **fields):
+    def reach(self, initial_speed: float, *, timeout: float = 30.0, **fields) -> dict:
         """Ask ~/reach about the band (horizon=) and/or the shortest horizon (target_altitude=).
 
         Returns its parsed answer, ``{'band': {...}, 'shortest': {...}}``
@@ -189,7 +195,8 @@ class PlannerClient:
         reason = self._question('reach', {'initial_speed': initial_speed, **fields}, timeout)
         return parse_reach(reason)
 
-    def envelope(self, speeds, horizons, *, timeout=120.0, **fields):
+    def envelope(self, speeds: Sequence[float], horizons: Sequence[float], *,
+                 timeout: float = 120.0, **fields) -> tuple:
         """Ask ~/envelope; return (speeds [ft/s], horizons [s], highest [ft], S lists of H).
 
         The map is the one the planner published latched on ~/envelope for this
