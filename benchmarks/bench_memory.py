@@ -23,8 +23,8 @@ from climb_planner.memory import keep_freed_memory  # noqa: E402
 
 keep_freed_memory()     # the client's process too, before the imports below start threads
 
+from climb_planner.client import plan_request  # noqa: E402, I100 (after the malloc settings)
 from climb_planner.numerics.inputs import DEFAULTS  # noqa: E402
-from climb_planner.ros.client import plan_request  # noqa: E402, I100 (after the malloc settings)
 import rclpy  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
 

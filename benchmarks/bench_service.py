@@ -46,8 +46,9 @@ if not DEFAULT_MALLOC:
     keep_freed_memory()
 
 from builtin_interfaces.msg import Time  # noqa: E402, I100 (after the malloc settings)
-from climb_planner import messages, solve_climb  # noqa: E402
-from climb_planner.ros.client import plan_request  # noqa: E402
+from climb_planner import solve_climb  # noqa: E402
+from climb_planner.client import plan_request  # noqa: E402
+from climb_planner.ros import messages  # noqa: E402
 import rclpy  # noqa: E402
 from rosnode import PAPER, running_planner  # noqa: E402
 

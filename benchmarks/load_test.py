@@ -27,8 +27,8 @@ CLIENT = r"""
 import json, random, sys, time
 sys.path.insert(0, {test!r})
 import rclpy
+from climb_planner.client import plan_request
 from climb_planner.ros import messages
-from climb_planner.ros.client import plan_request
 from rosnode import PlannerClient
 seed, calls, timeout = {seed}, {calls}, {timeout}
 rng = random.Random(seed)

@@ -280,7 +280,7 @@ def _solve(args):
 
 def _call(args):
     try:
-        from .ros.client import CallError, call_planner   # imports rclpy: only for this command
+        from .client import CallError, call_planner   # imports rclpy: only for this command
     except ImportError as error:
         raise EnvironmentProblem(f'call needs ROS 2 (rclpy and the common interfaces): '
                                  f'{error}') from None

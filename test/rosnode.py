@@ -9,7 +9,7 @@ import sys
 import tempfile
 import time
 
-from climb_planner.ros.client import plan_request, wait_until_answering
+from climb_planner.client import plan_request, wait_until_answering
 from climb_planner.ros.node import LATCHED, REQUESTS
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path

@@ -8,7 +8,7 @@ app's node, and after every call the context is still the app's, usable.
 import threading
 
 from climb_planner import envelope, reachable_band, solve_climb
-from climb_planner.ros.client import CallError, PlannerClient
+from climb_planner.client import CallError, PlannerClient
 import numpy as np
 import pytest
 import rclpy

@@ -10,8 +10,8 @@ import contextlib
 import threading
 import tracemalloc
 
+from climb_planner.client import plan_request
 from climb_planner.ros import messages, node as node_module, run
-from climb_planner.ros.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest

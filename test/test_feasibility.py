@@ -4,8 +4,8 @@ import math
 
 from climb_planner import envelope, reachable_band, shortest_horizon
 from climb_planner import solve_climb
+from climb_planner.client import plan_request
 from climb_planner.ros import feasibility, messages
-from climb_planner.ros.client import plan_request
 from climb_planner.ros.node import LATCHED, REQUESTS
 import pytest
 from rcl_interfaces.srv import SetParametersAtomically

@@ -5,8 +5,8 @@ import subprocess
 import sys
 
 from climb_planner import solve_climb
+from climb_planner.client import plan_request
 from climb_planner.ros import messages, poses
-from climb_planner.ros.client import plan_request
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest

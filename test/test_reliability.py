@@ -5,8 +5,8 @@ import signal
 import subprocess
 import sys
 
+from climb_planner.client import plan_request
 from climb_planner.ros import messages
-from climb_planner.ros.client import plan_request
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
 from rcl_interfaces.msg import Parameter
@@ -104,7 +104,7 @@ def test_fuzzed_parameter_sets_keep_old_values_when_refused(planner):
 CLIENT_SCRIPT = """
 import sys, time, rclpy
 sys.path.insert(0, {test!r})
-from climb_planner.ros.client import plan_request
+from climb_planner.client import plan_request
 from rcl_interfaces.srv import SetParametersAtomically
 rclpy.init()
 node = rclpy.create_node('doomed_client')

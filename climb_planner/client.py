@@ -15,10 +15,10 @@ from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
-from . import messages
-from .feasibility import envelope_arrays, parse_reach
-from .node import LATCHED, REQUESTS
-from ..numerics.result import ClimbSolution
+from .numerics.result import ClimbSolution
+from .ros import messages
+from .ros.feasibility import envelope_arrays, parse_reach
+from .ros.node import LATCHED, REQUESTS
 
 
 class CallError(RuntimeError):
