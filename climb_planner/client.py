@@ -117,7 +117,8 @@ class PlannerClient:
         Fully qualified name of the planner node.
     """
 
-    #: Trajectories kept until their answer arrives (a trajectory is published first).
+    #: Trajectories kept, while plans of this client are in flight, until their answer
+    #: arrives (a trajectory is published first); none are kept otherwise.
     KEPT = 4
 
     def __init__(self, node: Node, planner: str = '/climb_planner'):
@@ -129,7 +130,8 @@ class PlannerClient:
         self._lock = threading.Lock()
         self._received = collections.OrderedDict()     # plan number -> trajectory bytes
         self._waiting = {}                              # plan number -> (reason, Future)
-        self._maps = []                                 # ~/envelope messages not yet taken
+        self._in_flight = 0                             # plans asked for, not answered
+        self._maps = None                               # ~/envelope messages, while asked for
         self._answering = set()                         # services that answered this client
         # Raw: the CDR bytes as they come, read by numpy (messages.trajectory_arrays).
         # Deeper than the planner's 1: a plan that follows ours cannot push ours out.
@@ -139,7 +141,7 @@ class PlannerClient:
             node.create_subscription(Float64MultiArray, f'{planner}/trajectory',
                                      self._trajectory, deep, raw=True),
             node.create_subscription(Float64MultiArray, f'{planner}/envelope',
-                                     self._maps.append, deep)]
+                                     self._map, deep)]
 
     def destroy(self) -> None:
         """Destroy the clients and subscriptions this client made on the node."""
@@ -169,6 +171,8 @@ class PlannerClient:
         inputs = {**{name: value for name, value in given.items() if value is not None},
                   **fields}
         result = Future()
+        with self._lock:
+            self._in_flight += 1
         answer = self._clients['plan'].call_async(plan_request(inputs))
         answer.add_done_callback(lambda done: self._answered(done.result().result, result))
         return result
@@ -203,43 +207,57 @@ class PlannerClient:
         request (its axes are the ones asked for).
         """
         with self._lock:
-            self._maps.clear()
-        deadline = time.monotonic() + timeout
-        self._question('envelope', {'speeds': list(speeds), 'horizons': list(horizons),
-                                    **fields}, timeout)
-        wanted = ([float(v) for v in speeds], [float(v) for v in horizons])
+            self._maps = []
+        try:
+            deadline = time.monotonic() + timeout
+            self._question('envelope', {'speeds': list(speeds), 'horizons': list(horizons),
+                                        **fields}, timeout)
+            wanted = ([float(v) for v in speeds], [float(v) for v in horizons])
 
-        def found():
-            return next((arrays for arrays in map(envelope_arrays, list(self._maps))
-                         if (arrays[0], arrays[1]) == wanted), None)
-        if not self._spin(lambda: found() is not None, deadline - time.monotonic()):
-            raise CallError(f'no matching {self.planner}/envelope within {timeout:g} s')
-        return found()
+            def found():
+                return next((arrays for arrays in map(envelope_arrays, list(self._maps))
+                             if (arrays[0], arrays[1]) == wanted), None)
+            if not self._spin(lambda: found() is not None, deadline - time.monotonic()):
+                raise CallError(f'no matching {self.planner}/envelope within {timeout:g} s')
+            return found()
+        finally:
+            with self._lock:
+                self._maps = None
+
+    def _map(self, message):
+        """Keep an ~/envelope message while ``envelope`` waits for one (subscription callback)."""
+        with self._lock:
+            if self._maps is not None:
+                self._maps.append(message)
 
     def _trajectory(self, message):
         """Keep a trajectory (subscription callback); complete the plan waiting for it."""
         number = messages.trajectory_plan(message)
         with self._lock:
             waiting = self._waiting.pop(number, None)
-            if waiting is None:
+            if waiting is None and self._in_flight:
                 self._received[number] = message
                 while len(self._received) > self.KEPT:
                     self._received.popitem(last=False)
-        if waiting is not None:
+        if waiting is not None and not waiting[1].cancelled():
             reason, result = waiting
             result.set_result(messages.solution_from_messages(reason, message))
 
     def _answered(self, answer, result):
         """Complete ``result`` with the plan, now or when its trajectory comes; or fail it."""
-        if not answer.successful:
-            result.set_exception(CallError.refused(answer.reason))
-            return
-        number = int(messages.parse_reason(answer.reason)['plan'])
+        number = int(messages.parse_reason(answer.reason)['plan']) if answer.successful else None
         with self._lock:
-            message = self._received.pop(number, None)
-            if message is None:
+            message = None if number is None else self._received.pop(number, None)
+            if number is not None and message is None:
+                # (A plan whose caller gave up waiting leaves no entry behind.)
+                self._waiting = {n: w for n, w in self._waiting.items() if not w[1].cancelled()}
                 self._waiting[number] = (answer.reason, result)
-        if message is not None:
+            self._in_flight -= 1
+            if not self._in_flight:
+                self._received.clear()
+        if number is None:
+            result.set_exception(CallError.refused(answer.reason))
+        elif message is not None:
             result.set_result(messages.solution_from_messages(answer.reason, message))
 
     def _question(self, name, inputs, timeout):

@@ -83,6 +83,12 @@ def test_plans_in_flight_together_each_get_their_own_trajectory(app):
         assert done.wait(timeout=120.0)
         for target, future in zip(targets, futures):
             same_plan(future.result(), solve_climb(target, 960.0, 40.0, nodes=3000))
+        # Nothing is kept once its plans are answered, nor for another client's plans.
+        other = PlannerClient(app)
+        assert other.wait_for_planner(timeout=120.0)
+        other.plan(**PAPER, nodes=2000)
+        assert not client._received and not client._waiting and not other._received
+        other.destroy()
         # The blocking calls wait for the app's executor instead of spinning the node.
         band = client.reach(960.0, horizon=40.0)['band']
         expected = reachable_band(960.0, 40.0)
@@ -91,6 +97,7 @@ def test_plans_in_flight_together_each_get_their_own_trajectory(app):
         reference = envelope([800.0, 960.0], [30.0, 40.0, 50.0])
         assert (speeds, horizons) == ([800.0, 960.0], [30.0, 40.0, 50.0])
         np.testing.assert_array_equal(np.array(highest), reference.highest)
+        assert client._maps is None         # maps are kept only while one is asked for
         client.destroy()
     finally:
         executor.shutdown()
