@@ -50,8 +50,10 @@ def _number(parameter):
 class PlannerParameters:
     """The parameter side of the planner node (a mixin of ``node.ClimbPlannerNode``).
 
-    It expects the node's ``_managed`` flag, and sets ``_changes``,
-    ``_settings`` and ``_refusals``.
+    It reads the node's ``_managed`` flag and keeps its state in the node's
+    ``_changes`` (parameter changes so far), ``_settings`` (the values read
+    after that many) and ``_refusals`` (a managed node's refused start-up
+    values), which the node's constructor creates.
     """
 
     def _declare_parameters(self):
