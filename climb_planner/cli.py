@@ -16,7 +16,7 @@ import os
 import sys
 
 from . import files, reach_cli
-from .numerics.inputs import DEFAULTS, REQUIRED_INPUTS
+from .numerics.inputs import DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES, REQUIRED_INPUTS
 from .numerics.model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
 from .numerics.solver import solve_climb
 from .precompile import precompile
@@ -34,13 +34,13 @@ PROBLEM_OPTIONS = (
     ('--horizon', float, 't_f [s], > 0'),
     ('--initial-altitude', float, 'h(0) [ft]'),
     ('--initial-x', float, 'x(0) [ft]'),
-    ('--nodes', int, 'time steps N, 2 ... 1000000'),
+    ('--nodes', int, f'time steps N, 2 ... {MAX_NODES}'),
     ('--accuracy', float, 'largest error against the exact climb (relative max-norm, as the '
      'error estimate), 0 <= accuracy < 1: the steps are chosen to meet it; 0 uses --nodes'),
     ('--tolerance', float, "bound on the plan's distance from the discrete solution (the "
      'Newton update), relative max-norm, > 0'),
     ('--residual-tolerance', float, 'relative residual bound, > 0'),
-    ('--max-iterations', int, 'Newton iterations allowed per grid, 1 ... 1000'),
+    ('--max-iterations', int, f'Newton iterations allowed per grid, 1 ... {MAX_ITERATIONS_CAP}'),
     ('--scheme', str, "'euler' (the paper's), 'rk4' or 'rk8' (eighth order: few steps; an "
      'error bound, not an estimate)'),
     ('--climb', str, "'shallow' (the root gamma(0) below that of the highest reachable "

@@ -27,9 +27,9 @@ import numpy as np
 
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 from .numerics import accuracy, landscape, reach
-from .numerics.guess import GUESS_POINTS, resample, straight_line_guess
+from .numerics.guess import resample, straight_line_guess
 from .numerics.model import PAPER_AIRCRAFT
-from .numerics.newton import PASS_KERNELS
+from .numerics.newton import linearising_pass, residual_pass
 from .numerics.schemes import EULER, prolong_rk8, RK8, SCHEMES, uniform_grid
 from .numerics.solver import solve_climb
 from .numerics.sweep import back_substitute
@@ -43,14 +43,13 @@ _LANDSCAPE_DONE = 'landscape compiled'
 _done = False
 
 
-def _compile_passes(scheme, modes=(True, False)):
-    """Compile the linearising and residual-only passes of one scheme (those in ``modes``)."""
+def _compile_passes():
+    """Compile Newton's two passes (linearising and residual-only; every scheme in each)."""
     u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4)
     coefficients = np.empty((5, 4))
-    for linearise in modes:
-        PASS_KERNELS[scheme, linearise](u, 10.0, PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0,
-                                        0.0, coefficients, coefficients, np.empty(4),
-                                        np.empty(4))
+    for compiled in (linearising_pass, residual_pass):
+        compiled(EULER, u, 10.0, PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0,
+                 coefficients, coefficients, np.empty(4), np.empty(4))
 
 
 def _solve_reachable():
@@ -92,11 +91,12 @@ def _answer_reach():
 def _compile_guesses():
     """Compile the kernels of the guesses and the error estimate (``guess``, ``accuracy``)."""
     u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 8)
-    for points in GUESS_POINTS.values():
+    for points in sorted({scheme.guess_points for scheme in SCHEMES.values()}):
         coarse = resample(u, 4, points)
         resample((u[0], u[1], u[2], u[3]), 4, points)           # a warm start's rows
-    accuracy.error_estimate(u, (4, coarse), EULER, 0.0)         # at the plan's own samples
-    accuracy.error_estimate(u, (3, resample(u, 3)), EULER, 0.0)  # interpolated
+    euler = SCHEMES['euler']
+    accuracy.error_estimate(u, (4, coarse), euler, 0.0)         # at the plan's own samples
+    accuracy.error_estimate(u, (3, resample(u, 3)), euler, 0.0)  # interpolated
     prolong_rk8(coarse, np.empty((4, 9)), 5.0, PAPER_AIRCRAFT.kernel_constants())
     uniform_grid(40.0, 8)
 
@@ -177,8 +177,7 @@ def precompile():
     try:
         back_substitute(np.zeros((2, 4)), np.zeros((2, 4)), 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
                         np.empty(4))
-        for scheme in SCHEMES.values():
-            _compile_passes(scheme)
+        _compile_passes()
         _compile_guesses()
         if helper is not None:
             helper.stdout.readline()    # the landscape is cached (or the helper died)

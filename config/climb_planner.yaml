@@ -12,7 +12,7 @@
     scheme: euler                # euler (the paper's), rk4 or rk8
     climb: shallow               # shallow (the paper's) or steep
     frame_id: map                # header.frame_id of ~/path
-    path_max_poses: 500          # most poses in ~/path (decimated evenly, ends kept)
+    path_max_poses: 500          # most poses in ~/path (2 .. 1000001), decimated evenly
     warm_start: false            # start from the last plan when it is close
     aircraft:                    # the paper's aircraft (section 3)
       mass: 264000.0             # m_f = 120000 (2.2)

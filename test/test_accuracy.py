@@ -3,8 +3,7 @@
 import math
 
 from climb_planner import ClimbStatus, MAX_NODES, solve_climb
-from climb_planner.numerics import accuracy, guess
-from climb_planner.numerics.accuracy import PILOT_NODES
+from climb_planner.numerics import accuracy
 from climb_planner.numerics.schemes import SCHEMES
 import numpy as np
 import pytest
@@ -71,7 +70,7 @@ def test_accuracy_is_met_with_steps_it_needs(exact, scheme, accuracy):
         # unless the pilot grid (the fewest steps accuracy mode uses) already
         # meets it. For rk8 its bound: at most twice the steps needed (its grids
         # double), 2^8 times less.
-        pilot = PILOT_NODES[SCHEMES[scheme]]
+        pilot = SCHEMES[scheme].pilot_nodes
         least = solution.error_estimate * 1000 if scheme == 'rk8' else error * 4
         assert least >= accuracy or solution.nodes == pilot, (case, error, solution.nodes)
         assert solution.nodes == len(solution.t) - 1 != 3
@@ -113,7 +112,7 @@ def test_paper_case_takes_one_newton_iteration_on_its_grid(monkeypatch):
     solution = solve_climb(35000.0, 960.0, 40.0)
     assert solution.iterations == 1 and solution.residual_history[0] <= 1e-7
     # The assertion above is what a regression of the weights breaks:
-    monkeypatch.setattr(guess, 'ORDERS', {code: order + 1 for code, order in guess.ORDERS.items()})
+    monkeypatch.setitem(SCHEMES, 'euler', SCHEMES['euler']._replace(order=2))
     assert solve_climb(35000.0, 960.0, 40.0).iterations == 2
 
 
@@ -121,7 +120,7 @@ def test_an_accuracy_not_met_in_its_rounds_is_reported_inaccurate(monkeypatch):
     monkeypatch.setattr(accuracy, 'ACCURACY_ROUNDS', 0)     # only the pilot grid
     solution = solve_climb(35000.0, 960.0, 40.0, accuracy=1e-5)
     assert solution.status is ClimbStatus.INACCURATE and not solution.converged
-    assert solution.nodes == PILOT_NODES[SCHEMES['euler']]
+    assert solution.nodes == SCHEMES['euler'].pilot_nodes
     assert solution.error_estimate > 1e-5
     assert solution.message == (f'converged on {solution.nodes} steps, but the error estimate '
                                 f'{solution.error_estimate:.3g} does not meet accuracy 1e-05')

@@ -99,6 +99,12 @@ def test_yaml_lists_every_parameter_with_its_default():
                           ['/**']['ros__parameters']))
     declared = {name: default for name, (default, _, _) in DECLARED_PARAMETERS.items()}
     assert listed == declared
+    # Each integer range its comment states is the declared one.
+    for line in (ROOT / 'config/climb_planner.yaml').read_text().splitlines():
+        name, _, comment = line.strip().partition(':')
+        ranges = DECLARED_PARAMETERS.get(name, (None, None, {}))[2].get('integer_range')
+        if ranges:
+            assert f'({ranges[0].from_value} .. {ranges[0].to_value})' in comment, line
 
 
 QUICK_START_SOLVE = ('from climb_planner import solve_climb; '

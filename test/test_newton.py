@@ -5,14 +5,15 @@ from climb_planner.numerics import solver
 from climb_planner.numerics.guess import straight_line_guess
 from climb_planner.numerics.inputs import Problem
 from climb_planner.numerics.newton import MIN_STEP, Outcome, run_newton, SUFFICIENT_DECREASE
+from climb_planner.numerics.schemes import SCHEMES
 import numpy as np
 import pytest
 import references
 
 
 def problem(target, speed, horizon, altitude=0.0, max_iterations=50):
-    return Problem(target, speed, horizon, altitude, 0.0, 0, PAPER_AIRCRAFT.kernel_constants(),
-                   1e-10, 1e-10, max_iterations)
+    return Problem(target, speed, horizon, altitude, 0.0, SCHEMES['euler'],
+                   PAPER_AIRCRAFT.kernel_constants(), 1e-10, 1e-10, max_iterations)
 
 
 def euler_residual(u, horizon):

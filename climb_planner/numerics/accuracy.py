@@ -29,13 +29,8 @@ them, at most RK8_GROWTH times them) and solves there, seeded by the pilot
 import math
 
 from .guess import resample
-from .schemes import ORDERS, RK8
 from .._jit import kernel
 
-#: The pilot grid of ``accuracy`` mode, by scheme code (euler, rk4, rk8).
-PILOT_NODES = (1000, 16, 4)
-#: q of the module docstring, by scheme code.
-ESTIMATE_ORDERS = (1, 4, 1)
 #: The steps for an accuracy aim at this much less than it.
 ACCURACY_AIM = 1.5
 #: Most grids ``accuracy`` mode solves after the pilot.
@@ -59,8 +54,8 @@ def error_estimate(u, companion, scheme, update):
         The converged plan.
     companion : (int, ndarray of shape (4, M + 1)) or None
         A converged coarser grid, M < N; None gives nan.
-    scheme : int
-        The scheme's kernel code (``schemes.SCHEMES``).
+    scheme : schemes.Scheme
+        Its ``estimate_order`` is q (module docstring).
     update : float
         The plan's final Newton update (relative).
     """
@@ -74,7 +69,7 @@ def error_estimate(u, companion, scheme, update):
     stride = big_n // coarse_nodes if big_n % coarse_nodes == 0 else 0
     at = coarse if stride else resample(u, coarse_nodes, INTERPOLATION_POINTS)
     return (_relative_difference(u, coarse, at, stride)
-            / ((big_n / coarse_nodes) ** ESTIMATE_ORDERS[scheme] - 1.0) + update)
+            / ((big_n / coarse_nodes) ** scheme.estimate_order - 1.0) + update)
 
 
 @kernel
@@ -105,7 +100,7 @@ def nodes_for(accuracy, nodes, estimate, scheme):
     companion has half the steps: a multiple of twice ``nodes``, at most
     RK8_GROWTH times ``nodes``.
     """
-    needed = math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / ORDERS[scheme]))
-    if scheme == RK8:
+    needed = math.ceil(nodes * (estimate * ACCURACY_AIM / accuracy) ** (1.0 / scheme.order))
+    if scheme.bound:
         return 2 * nodes * math.ceil(min(needed, RK8_GROWTH * nodes) / (2 * nodes))
     return needed if needed <= 2 * nodes else nodes * math.ceil(needed / nodes)

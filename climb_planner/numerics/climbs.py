@@ -19,7 +19,7 @@ then converges in an iteration or two: no reachable target is missed.
 import math
 
 from .landscape import march_path, roots_in, SAMPLE_SPACING, survey
-from .schemes import EULER, ORDERS, RK4, RK8
+from .schemes import RK8
 
 SHALLOW, STEEP = 'shallow', 'steep'
 CLIMBS = (SHALLOW, STEEP)
@@ -32,9 +32,8 @@ PROXY_MAX_NODES = 500
 MATCH_FRACTION = 0.25
 #: ... and within this [rad] (beyond it the plan's grid is surveyed).
 MATCH_LIMIT = 0.05
-#: Stages of a step, by scheme: a grid of at most DIRECT_STEPS stage evaluations
-#: finds the other climb on itself; a finer one extrapolates it from its companion.
-STAGES = {EULER: 1, RK4: 4, RK8: 12}
+#: A grid of at most DIRECT_STEPS stage evaluations finds the other climb on
+#: itself; a finer one extrapolates it from its companion.
 DIRECT_STEPS = 4096
 #: The extrapolation stands when it predicts the plan's own gamma(0) this well [rad].
 EXTRAPOLATION_TOLERANCE = 1e-7
@@ -64,7 +63,7 @@ def exact_survey(problem):
 
 def grid_survey(problem, nodes):
     """Survey the plan's own scheme and grid (``landscape.survey`` fields, as floats)."""
-    return _floats(survey(problem.scheme, problem.constants, problem.altitude, problem.speed,
+    return _floats(survey(problem.scheme.code, problem.constants, problem.altitude, problem.speed,
                           problem.x0, problem.horizon, nodes, problem.target))
 
 
@@ -85,7 +84,7 @@ def is_climb(gamma0, exact, climb):
 
 def shoot(problem, nodes, gamma0):
     """Return the states (4, nodes + 1) marched on the plan's grid from gamma(0) [rad]."""
-    return march_path(problem.scheme, problem.constants, gamma0, problem.altitude,
+    return march_path(problem.scheme.code, problem.constants, gamma0, problem.altitude,
                       problem.speed, problem.x0, problem.horizon, nodes)[0]
 
 
@@ -99,7 +98,7 @@ def _bracket(exact, climb):
 
 def _root(problem, nodes, exact, climb, guess):
     low, high, rising = _bracket(exact, climb)
-    return float(roots_in(problem.scheme, problem.constants, problem.altitude, problem.speed,
+    return float(roots_in(problem.scheme.code, problem.constants, problem.altitude, problem.speed,
                           problem.x0, problem.horizon, nodes, problem.target,
                           max(low, -0.5 * math.pi), min(high, 0.5 * math.pi), rising, guess))
 
@@ -133,9 +132,9 @@ def other_climb(problem, nodes, gamma0, exact, coarser):
     if not math.isfinite(exact[climb]):
         return None
     guess = exact[climb]
-    if nodes * STAGES[problem.scheme] > DIRECT_STEPS and coarser is not None:
+    if nodes * problem.scheme.stages > DIRECT_STEPS and coarser is not None:
         coarse_nodes, coarse = coarser
-        ratio = (coarse_nodes / nodes) ** ORDERS[problem.scheme]
+        ratio = (coarse_nodes / nodes) ** problem.scheme.order
         own = exact[problem.climb] + (wrapped(coarse[1, 0]) - exact[problem.climb]) * ratio
         coarse_root = _root(problem, coarse_nodes, exact, climb, guess)
         guess = exact[climb] + (coarse_root - exact[climb]) * ratio

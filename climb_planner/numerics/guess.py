@@ -17,7 +17,7 @@ import numpy as np
 
 from .newton import run_newton
 from .result import ClimbStatus
-from .schemes import EULER, ORDERS, prolong_rk8, RK4, RK8, uniform_grid
+from .schemes import prolong_rk8, uniform_grid
 from .._jit import kernel
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
@@ -30,10 +30,6 @@ NESTED_MIN_NODES = 100
 #: The companion has nodes // NESTED_RATIO steps when that is at least this
 #: many, otherwise nodes // 2 (for ``rk8`` always nodes // 2: ``accuracy``).
 COMPANION_MIN_NODES = 6
-#: Points of the interpolation of a guess between grids, by scheme code: linear
-#: for Euler, cubic for RK4 (its error, O(d^4), is then below the scheme's),
-#: degree 5 for ``rk8`` (whose ladder marches instead where it can).
-GUESS_POINTS = {EULER: 2, RK4: 4, RK8: 6}
 #: A warm start is used when its relative residual is at most this: about what
 #: the ladder's guess reaches (so it saves Newton iterations, not just the ladder).
 WARM_START_RESIDUAL = 1e-8
@@ -77,7 +73,7 @@ def _straight_line(u, h0, hf, gamma, v0, x0, run):
 def companion_nodes(nodes, scheme):
     """Return the steps of the grid the plan's error estimate compares with (>= 1)."""
     coarse = nodes // NESTED_RATIO
-    return coarse if coarse >= COMPANION_MIN_NODES and scheme != RK8 else max(nodes // 2, 1)
+    return coarse if coarse >= COMPANION_MIN_NODES and not scheme.bound else max(nodes // 2, 1)
 
 
 def ladder_grids(nodes, scheme):
@@ -117,13 +113,13 @@ def ladder(problem, nodes, solved, contraction):
     all_converged = True
     iterations = 0
     for grid in [g for g in ladder_grids(nodes, problem.scheme) if g > finest] + [nodes]:
-        if solved and problem.scheme == RK8 and grid % solved[-1][0] == 0:
+        if solved and problem.scheme.bound and grid % solved[-1][0] == 0:
             u = np.empty((4, grid + 1))
             prolong_rk8(solved[-1][1], u, problem.horizon / grid, problem.constants)
         elif len(solved) >= 2:
             u = extrapolate(solved[-2], solved[-1], grid, problem.scheme)
         elif solved:
-            u = resample(solved[-1][1], grid, GUESS_POINTS[problem.scheme])
+            u = resample(solved[-1][1], grid, problem.scheme.guess_points)
         else:
             u = straight_line_guess(problem.target, problem.speed, problem.horizon,
                                     problem.altitude, problem.x0, grid)
@@ -149,12 +145,11 @@ def extrapolate(coarser, coarse, nodes, scheme):
         The two solutions, with their numbers of steps n2 < n1.
     nodes : int
         Steps of the grid to extrapolate to.
-    scheme : int
-        Kernel code of the scheme: its order p (``ORDERS``) and the
-        interpolation between grids (``GUESS_POINTS``).
+    scheme : schemes.Scheme
+        Its order p and its interpolation between grids (``guess_points``).
     """
     (n2, u2), (n1, u1) = coarser, coarse
-    order, points = ORDERS[scheme], GUESS_POINTS[scheme]
+    order, points = scheme.order, scheme.guess_points
     weight = (nodes ** -order - n1 ** -order) / (n2 ** -order - n1 ** -order)
     return resample(u1 + weight * (resample(u2, n1, points) - u1), nodes, points)
 
@@ -173,7 +168,7 @@ def resample(u, nodes, points=2):
     points : int
         Samples of the Lagrange polynomial through each new time (``_interpolate``):
         2 (linear, error O(d^2), below Euler's O(d)), 4 (cubic, O(d^4), what
-        RK4's guesses need: ``GUESS_POINTS``) or 6 (the error estimate).
+        RK4's guesses need: ``Scheme.guess_points``) or 6 (the error estimate).
 
     Returns
     -------
@@ -249,7 +244,7 @@ def warm_start(problem, previous, nodes):
     constants so that V(0) = V0 and x(0) = x0; gamma is kept.
     """
     u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes,
-                 GUESS_POINTS[problem.scheme])
+                 problem.scheme.guess_points)
     s = uniform_grid(1.0, nodes)
     u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
     u[2] += problem.speed - u[2, 0]

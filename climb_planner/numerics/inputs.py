@@ -12,7 +12,7 @@ import numpy as np
 
 from . import rules
 from .climbs import CLIMBS
-from .schemes import SCHEMES
+from .schemes import Scheme, SCHEMES
 
 #: Largest accepted ``nodes`` (time steps): about 136 MB of working memory (u and
 #: the previous iterate, the sweep coefficients m and z, and t: 17 doubles a step).
@@ -77,7 +77,7 @@ class Problem(NamedTuple):
     horizon: float          # t_f [s]
     altitude: float         # h0 [ft]
     x0: float               # [ft]
-    scheme: int             # kernel code, schemes.SCHEMES
+    scheme: Scheme
     constants: np.ndarray   # AircraftParameters.kernel_constants()
     tolerance: float
     residual_tolerance: float

@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .result import ClimbStatus
-from .schemes import EULER, euler_step, RK4, rk4_step, RK8, rk8_step, STEP_SCRATCH
+from .schemes import EULER, euler_step, RK4, rk4_step, rk8_step, STEP_SCRATCH
 from .sweep import back_substitute, forward_step
 from .._jit import kernel
 
@@ -71,14 +71,27 @@ class Outcome(NamedTuple):
 
 
 @kernel(inline=True)
-def _pass(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
+def _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
+    """``_loop`` with the step of the scheme with kernel ``code``.
+
+    Dispatched here, once a pass: a branch inside the loop over the nodes
+    would keep the compiler from specialising the loop to one step.
+    """
+    if code == EULER:
+        return _loop(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise)
+    if code == RK4:
+        return _loop(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise)
+    return _loop(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise)
+
+
+@kernel(inline=True)
+def _loop(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     """Measure the residual of u and, if asked, linearise about u and start the sweep.
 
     Parameters
     ----------
     step : function
-        ``schemes.euler_step``, ``rk4_step`` or ``rk8_step``: known when the
-        kernel that calls ``_pass`` is compiled, so each is compiled for one scheme.
+        ``schemes.euler_step``, ``rk4_step`` or ``rk8_step``.
     u : ndarray, shape (4, N + 1)
         The iterate.
     d : float
@@ -138,65 +151,19 @@ def _relative_max(values, size):
 
 
 @kernel
-def _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` for forward Euler, linearising."""
-    return _pass(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+def linearising_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass``, linearising, for the scheme with kernel ``code``."""
+    return _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, True)
 
 
 @kernel
-def _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` for forward Euler, residual only."""
-    return _pass(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+def residual_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
+    """``_pass``, residual only, for the scheme with kernel ``code``.
 
-
-@kernel
-def _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` for RK4, linearising."""
-    return _pass(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
-
-
-@kernel
-def _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` for RK4, residual only."""
-    return _pass(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
-
-
-@kernel
-def _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` for rk8, linearising."""
-    return _pass(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
-
-
-@kernel
-def _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass`` for rk8, residual only."""
-    return _pass(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
-
-
-#: The compiled passes by (scheme code, linearise).
-PASS_KERNELS = {(EULER, True): _linearise_euler, (EULER, False): _residual_euler,
-                (RK4, True): _linearise_rk4, (RK4, False): _residual_rk4,
-                (RK8, True): _linearise_rk8, (RK8, False): _residual_rk8}
-
-
-@kernel(inline=True)
-def _sweep_pass(scheme, linearise, u, d, constants, h0, v0, x0, m, z, residual, size):
-    """Call the ``_pass`` kernel compiled for this scheme and mode.
-
-    Each is compiled with both as constants: a flag tested inside the loop
-    over the nodes would cost a good part of the pass.
+    (Each pass is compiled with its flag a constant: tested inside the loop
+    over the nodes, it would cost a good part of the pass.)
     """
-    if scheme == RK4:
-        if linearise:
-            return _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
-        return _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
-    if scheme == RK8:
-        if linearise:
-            return _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
-        return _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
-    if linearise:
-        return _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
-    return _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
+    return _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, False)
 
 
 @kernel
@@ -207,7 +174,7 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
     Parameters
     ----------
     scheme : int
-        ``schemes.EULER``, ``RK4`` or ``RK8``.
+        The scheme's kernel code (``schemes.Scheme.code``).
     u : ndarray, shape (4, N + 1)
         Initial iterate; on return the last accepted iterate.
     d, constants, h0, v0, x0, hf, tolerance, residual_tolerance, max_iterations
@@ -244,15 +211,15 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
                                    or QUADRATIC_SAFETY * predicted <= tolerance):
             # Only the residual can still be missing: check it alone first (no
             # Jacobian, no sweep); it usually ends the solve.
-            code, step, residual = _sweep_pass(scheme, False, u, d, constants, h0, v0, x0, m,
-                                               z, residual_k, size_k)
+            code, failed_at, residual = residual_pass(scheme, u, d, constants, h0, v0, x0, m,
+                                                      z, residual_k, size_k)
             if code == _OK and residual <= residual_tolerance:
                 history[count] = residual
                 if update > tolerance:
                     update = predicted
                 return _CONVERGED, iterations, residual, update, count + 1, -1
-        code, step, residual = _sweep_pass(scheme, True, u, d, constants, h0, v0, x0, m, z,
-                                           residual_k, size_k)
+        code, failed_at, residual = linearising_pass(scheme, u, d, constants, h0, v0, x0, m,
+                                                     z, residual_k, size_k)
         if (iterations > 0 and residual > residual_tolerance
                 and residual > (1.0 - SUFFICIENT_DECREASE * step_length) * accepted):
             # Damping: go back halfway towards the previous iterate.
@@ -261,21 +228,21 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
                     for n in range(big_n + 1):
                         u[k, n] = previous[k, n]
                 status = _DIVERGED if code == _INVALID else _STALLED
-                return status, iterations, accepted, update, count, step
+                return status, iterations, accepted, update, count, failed_at
             step_length *= 0.5
             for k in range(4):
                 for n in range(big_n + 1):
                     u[k, n] = 0.5 * (u[k, n] + previous[k, n])
             continue
         if code == _INVALID:
-            return _DIVERGED, iterations, math.inf, update, count, step
+            return _DIVERGED, iterations, math.inf, update, count, failed_at
         accepted = residual
         history[count] = residual
         count += 1
         if iterations == max_iterations:
             return _MAX_ITERATIONS, iterations, residual, update, count, -1
         if code == _SINGULAR:
-            return _SINGULAR_SWEEP, iterations, residual, update, count, step
+            return _SINGULAR_SWEEP, iterations, residual, update, count, failed_at
         for k in range(4):
             for n in range(big_n + 1):
                 previous[k, n] = u[k, n]
@@ -302,7 +269,7 @@ def run_newton(problem, u, contraction):
     history = np.empty(problem.max_iterations + 2)
     work = np.empty((3, samples, 4))        # m, z and (reshaped) the previous iterate
     status, iterations, residual, update, count, step = _newton(
-        problem.scheme, u, problem.horizon / (samples - 1), problem.constants,
+        problem.scheme.code, u, problem.horizon / (samples - 1), problem.constants,
         problem.altitude, problem.speed, problem.x0, problem.target, problem.tolerance,
         problem.residual_tolerance, problem.max_iterations, work[0], work[1],
         work[2].reshape(4, samples), history, contraction)
@@ -313,7 +280,7 @@ def run_newton(problem, u, contraction):
 def relative_residual(problem, u):
     """Return the relative residual of u (module docstring); inf when u is not valid."""
     unused = np.empty((1, 4))       # m, z: a residual pass does not touch them
-    code, _, residual = PASS_KERNELS[problem.scheme, False](
-        u, problem.horizon / (u.shape[1] - 1), problem.constants, problem.altitude,
-        problem.speed, problem.x0, unused, unused, np.empty(4), np.empty(4))
+    code, _, residual = residual_pass(
+        problem.scheme.code, u, problem.horizon / (u.shape[1] - 1), problem.constants,
+        problem.altitude, problem.speed, problem.x0, unused, unused, np.empty(4), np.empty(4))
     return residual if code == _OK else math.inf

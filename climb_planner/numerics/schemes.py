@@ -16,6 +16,7 @@ cancellation of ``Phi(u~) - A_n u~``.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,12 +44,40 @@ def _fill_grid(grid, step, end):
     grid[last] = end
 
 
-#: Kernel codes of the schemes, and their orders of accuracy.
+#: Kernel codes of the schemes (``Scheme.code``).
 EULER, RK4, RK8 = 0, 1, 2
-SCHEMES = {'euler': EULER, 'rk4': RK4, 'rk8': RK8}
-ORDERS = {EULER: 1, RK4: 4, RK8: 8}
-#: What their steps are called in messages.
-STEP_NAMES = {EULER: 'Euler', RK4: 'RK4', RK8: 'rk8'}
+
+
+class Scheme(NamedTuple):
+    """One time-stepping scheme: everything the solver reads about it.
+
+    Its step map is a kernel (``euler_step``, ...) that the kernels stepping
+    (``march``, ``newton._pass``) call by ``code``: a scheme is added here and
+    in those two branches.
+    """
+
+    name: str               # as a request gives it
+    code: int               # as the kernels take it
+    step_name: str          # what its steps are called in messages
+    order: int              # p: its error falls as d^p
+    stages: int             # evaluations of f a step
+    guess_points: int       # Lagrange points of a guess resampled between grids (``guess``)
+    pilot_nodes: int        # the first grid of ``accuracy`` mode
+    estimate_order: int     # q of the error estimate (``accuracy``)
+    bound: bool             # the error measure is a bound from N / 2 steps, its premise
+    #                         checked on N / 4; the ladder's guesses are marched, not resampled
+
+
+#: The schemes by name.
+SCHEMES = {scheme.name: scheme for scheme in (
+    # A guess between grids: linear for Euler, cubic for RK4 (its error, O(d^4), is then
+    # below the scheme's), degree 5 for rk8 (whose ladder marches instead where it can).
+    Scheme('euler', EULER, 'Euler', order=1, stages=1, guess_points=2, pilot_nodes=1000,
+           estimate_order=1, bound=False),
+    Scheme('rk4', RK4, 'RK4', order=4, stages=4, guess_points=4, pilot_nodes=16,
+           estimate_order=4, bound=False),
+    Scheme('rk8', RK8, 'rk8', order=8, stages=12, guess_points=6, pilot_nodes=4,
+           estimate_order=1, bound=True))}
 
 #: ``rk8``: the 8th-order explicit Runge-Kutta method of Dormand and Prince
 #: (DOP853: Hairer, Norsett, Wanner, Solving Ordinary Differential Equations I,
@@ -251,8 +280,8 @@ def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
     s_0 = the gamma unit vector; nan otherwise) and the climb rate V sin(gamma)
     at t_f [ft/s]: -inf, nan, nan when the state stops being valid (V <= 0 or
     not finite). ``path``, shape (4, nodes + 1), receives every state when it
-    has that many columns. (One kernel for the three schemes: the branch per
-    step costs nothing measurable, three kernels would cost their compile time.)
+    has that many columns. (One kernel for every scheme: the branch per step
+    costs nothing measurable, a kernel each would cost its compile time.)
     """
     u_n = np.array([h0, gamma0, v0, x0])
     phi = np.empty(4)

@@ -1,7 +1,7 @@
 """``solve_climb``: plan a climb by Newton's method with the paper's sweep.
 
 The climb ODE (``model``) is discretised by a one-step scheme (``schemes``: the
-paper's forward Euler, or RK4) on N equal steps of d = horizon / N; Newton
+paper's forward Euler, RK4 or rk8) on N equal steps of d = horizon / N; Newton
 (``newton``) linearises the discrete system about the iterate (for Euler the
 paper's ``(a_kj)_n``, ``(g_k)_n``) and each linear system is solved by the sweep
 (``sweep``). Newton starts from the ladder of coarser grids or a previous plan
@@ -20,15 +20,14 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from . import accuracy as accuracy_module, climbs
-from .guess import (companion_nodes, GUESS_POINTS, ladder, resample, warm_start,
-                    WARM_START_RESIDUAL)
+from .guess import companion_nodes, ladder, resample, warm_start, WARM_START_RESIDUAL
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
 from .landscape import ROOT_TOLERANCE
 from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps, NO_VALID_CLIMB
-from .schemes import EULER, RK8, SCHEMES, STEP_NAMES, uniform_grid
+from .schemes import SCHEMES, uniform_grid
 
 
 class _Plan(NamedTuple):
@@ -109,7 +108,7 @@ def _grid_bound(problem, nodes):
 
 def _coarser(problem, u, nodes, exact, contraction):
     """Solve the climb on ``nodes`` steps from ``u`` resampled; return (u, outcome, iterations)."""
-    coarse = resample(u, nodes, GUESS_POINTS[problem.scheme])
+    coarse = resample(u, nodes, problem.scheme.guess_points)
     first = run_newton(problem, coarse, contraction)
     coarse, outcome, _ = _land(problem, nodes, coarse, first, exact, contraction)
     return coarse, outcome, first.iterations + (outcome.iterations if outcome is not first
@@ -143,7 +142,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
         if landed.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
     estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update)
-    if problem.scheme == RK8 and companion is not None:
+    if problem.scheme.bound and companion is not None:
         estimate, extra = _checked_bound(problem, companion, estimate, outcome.update, exact,
                                          contraction)
         coarse_iterations += extra
@@ -153,7 +152,7 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
 
 
 def _checked_bound(problem, companion, bound, update, exact, contraction):
-    """Check the premise of ``rk8``'s bound on a third grid; return (bound or nan, iterations).
+    """Check the premise of a ``Scheme.bound`` on a third grid; return (bound or nan, iterations).
 
     The bound |u_N - u_{N/2}| holds when doubling the steps at least halves the
     error; the grid of N/4 steps checks that the differences do halve:
@@ -167,7 +166,7 @@ def _checked_bound(problem, companion, bound, update, exact, contraction):
     u, outcome, iterations = _coarser(problem, coarse, third, exact, contraction)
     if outcome.status is not ClimbStatus.CONVERGED:
         return math.nan, iterations
-    coarser = accuracy_module.error_estimate(coarse, (third, u), RK8, 0.0)
+    coarser = accuracy_module.error_estimate(coarse, (third, u), problem.scheme, 0.0)
     finer = bound - update
     if finer <= 0.5 * coarser or finer <= accuracy_module.ROUNDING_DIFFERENCE:
         return bound, iterations
@@ -182,7 +181,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
     (_Plan, int)
         The plan and the Newton iterations of the grids solved before it.
     """
-    nodes = accuracy_module.PILOT_NODES[problem.scheme]
+    nodes = problem.scheme.pilot_nodes
     plan = _plan(problem, nodes, initial_guess, [], contraction, exact)
     before = 0
     for _ in range(accuracy_module.ACCURACY_ROUNDS):
@@ -196,8 +195,8 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
         if needed > MAX_NODES:
             raise ValueError(
                 f'accuracy must be met within MAX_NODES = {MAX_NODES} steps: {accuracy:g} needs '
-                f'about {needed:.3g} {STEP_NAMES[problem.scheme]} steps'
-                + ('; scheme rk4 meets it with far fewer' if problem.scheme == EULER else
+                f'about {needed:.3g} {problem.scheme.step_name} steps'
+                + ('; scheme rk4 meets it with far fewer' if problem.scheme.order == 1 else
                    '; ask for less accuracy'))
         before += plan.outcome.iterations + plan.coarse_iterations
         seed = [plan.companion, (nodes, plan.u)] if plan.companion else [(nodes, plan.u)]
