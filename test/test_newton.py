@@ -109,11 +109,11 @@ def test_a_warm_start_that_fails_in_newton_falls_back_to_the_ladder(monkeypatch)
     cold = solve_climb(35000.0, 960.0, 40.0)
     calls = []
 
-    def failing_first(problem_, u, contraction):
+    def failing_first(problem_, u, quadratic_constant):
         calls.append(u.shape[1] - 1)
         if len(calls) == 1:             # Newton from the warm start
             return Outcome(ClimbStatus.STALLED, 1, 1.0, 1.0, (1.0,), -1)
-        return run_newton(problem_, u, contraction)
+        return run_newton(problem_, u, quadratic_constant)
     monkeypatch.setattr(solver, 'run_newton', failing_first)
     monkeypatch.setattr('climb_planner.numerics.guess.run_newton', failing_first)
     again = solve_climb(35000.0, 960.0, 40.0, initial_guess=cold)

@@ -28,6 +28,8 @@ them, at most RK8_GROWTH times them) and solves there, seeded by the pilot
 
 import math
 
+import numpy as np
+
 from .guess import resample
 from .._jit import kernel
 
@@ -45,7 +47,7 @@ ROUNDING_DIFFERENCE = 1e-12
 INTERPOLATION_POINTS = 6
 
 
-def error_estimate(u, companion, scheme, update):
+def error_estimate(u, companion, scheme, update, size=None):
     """Return the estimated relative error of the plan u against the ODE (module docstring).
 
     Parameters
@@ -58,6 +60,8 @@ def error_estimate(u, companion, scheme, update):
         Its ``estimate_order`` is q (module docstring).
     update : float
         The plan's final Newton update (relative).
+    size : ndarray, shape (4,), optional
+        ``max_n |u_k(n)|`` (Newton's ``Outcome.size``); computed when not given.
     """
     if companion is None:
         return math.nan
@@ -68,26 +72,25 @@ def error_estimate(u, companion, scheme, update):
     # INTERPOLATION_POINTS samples around each time.
     stride = big_n // coarse_nodes if big_n % coarse_nodes == 0 else 0
     at = coarse if stride else resample(u, coarse_nodes, INTERPOLATION_POINTS)
-    return (_relative_difference(u, coarse, at, stride)
+    if size is None:
+        size = np.abs(u).max(axis=1)
+    return (_relative_difference(u, coarse, at, stride, size)
             / ((big_n / coarse_nodes) ** scheme.estimate_order - 1.0) + update)
 
 
 @kernel
-def _relative_difference(u, coarse, at, stride):
-    """``max_k max_j |u_k(t_j) - coarse[k, j]| / (1 + max_n |u[k, n]|)``.
+def _relative_difference(u, coarse, at, stride, size):
+    """``max_k max_j |u_k(t_j) - coarse[k, j]| / (1 + size[k])``, size[k] = max_n |u[k, n]|.
 
     u_k(t_j) is ``u[k, j * stride]``, or ``at[k, j]`` when ``stride`` is 0.
     """
     largest = 0.0
     for k in range(4):
-        size = 0.0
-        for n in range(u.shape[1]):
-            size = max(size, abs(u[k, n]))
         difference = 0.0
         for j in range(coarse.shape[1]):
             value = u[k, j * stride] if stride else at[k, j]
             difference = max(difference, abs(value - coarse[k, j]))
-        largest = max(largest, difference / (1.0 + size))
+        largest = max(largest, difference / (1.0 + size[k]))
     return largest
 
 

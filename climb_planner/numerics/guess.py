@@ -88,7 +88,7 @@ def ladder_grids(nodes, scheme):
     return grids
 
 
-def ladder(problem, nodes, solved, contraction):
+def ladder(problem, nodes, solved, quadratic_constant):
     """Solve the coarse grids below ``nodes``; return the guess for ``nodes`` and what was solved.
 
     Parameters
@@ -98,7 +98,7 @@ def ladder(problem, nodes, solved, contraction):
     solved : list of (int, ndarray)
         Converged grids already known (steps, u), coarsest first: they seed the
         ladder, whose grids at or below the finest of them are skipped.
-    contraction : ndarray, shape (1,)
+    quadratic_constant : ndarray, shape (1,)
         Newton's measured quadratic-convergence constant (``newton``).
 
     Returns
@@ -125,7 +125,7 @@ def ladder(problem, nodes, solved, contraction):
                                     problem.altitude, problem.x0, grid)
         if grid == nodes:
             return u, solved, all_converged, iterations
-        outcome = run_newton(problem, u, contraction)
+        outcome = run_newton(problem, u, quadratic_constant)
         iterations += outcome.iterations
         if outcome.status is ClimbStatus.CONVERGED:
             solved = (solved + [(grid, u)])[-2:]

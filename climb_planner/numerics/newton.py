@@ -28,6 +28,9 @@ The prediction is what ``update`` then reports.
 Newton is damped: a step that does not reduce the residual by at least
 SUFFICIENT_DECREASE times its length (and does not already meet
 residual_tolerance) is halved, down to MIN_STEP (then the solve has stalled).
+A full step is measured by the linearising pass (it is usually accepted, and
+the pass is then the next iteration's); a halved one by a residual-only pass,
+and linearised once accepted.
 """
 
 import math
@@ -68,6 +71,7 @@ class Outcome(NamedTuple):
     update: float
     history: tuple
     step: int
+    size: np.ndarray = None     # max_n |u_k(n)| of the converged iterate (``_pass``'s)
 
 
 @kernel(inline=True)
@@ -166,10 +170,88 @@ def residual_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
     return _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, False)
 
 
+class _State(NamedTuple):
+    """Where damped Newton stands between its steps (``_newton``)."""
+
+    update: float           # relative length of the last full step (inf: none yet)
+    accepted: float         # relative residual of the last accepted iterate (inf: none yet)
+    step_length: float      # of the step being tried: 1, or less after damping
+    iterations: int         # Newton steps taken
+    count: int              # entries of ``history``
+
+
+@kernel
+def _predicted(state, quadratic_constant):
+    """Return the predicted next update ``c update^2`` (inf while c is not measured)."""
+    if quadratic_constant > 0.0:
+        return quadratic_constant * state.update * state.update
+    return math.inf
+
+
+@kernel
+def _close_enough(state, quadratic_constant, tolerance):
+    """Tell whether the iterate, after a full step, is within tolerance of the solution."""
+    return state.step_length == 1.0 and (
+        state.update <= tolerance
+        or QUADRATIC_SAFETY * _predicted(state, quadratic_constant) <= tolerance)
+
+
+@kernel
+def _rejected(state, residual, residual_tolerance):
+    """Tell whether the step just tried leaves too much residual (the damping's test)."""
+    return (state.iterations > 0 and residual > residual_tolerance
+            and residual > (1.0 - SUFFICIENT_DECREASE * state.step_length) * state.accepted)
+
+
+@kernel
+def _halve(u, previous, state):
+    """Go back halfway towards the previous iterate: the damped step."""
+    for k in range(4):
+        for n in range(u.shape[1]):
+            u[k, n] = 0.5 * (u[k, n] + previous[k, n])
+    return _State(state.update, state.accepted, 0.5 * state.step_length, state.iterations,
+                  state.count)
+
+
+@kernel
+def _accept(state, residual, history):
+    """Record the iterate's residual: it is the one the next step starts from."""
+    history[state.count] = residual
+    return _State(state.update, residual, state.step_length, state.iterations, state.count + 1)
+
+
+@kernel
+def _step(state, m, z, h0, v0, x0, hf, u, previous, size, change, quadratic_constant):
+    """Take the full Newton step (the sweep's back-substitution); measure c on the way.
+
+    The iterate it starts from is kept in ``previous`` for the damping.
+    """
+    for k in range(4):
+        for n in range(u.shape[1]):
+            previous[k, n] = u[k, n]
+    back_substitute(m, z, h0, v0, x0, hf, u, change)
+    update = _relative_max(change, size)
+    last = state.update if state.step_length == 1.0 else math.inf
+    if update > ROUNDING_UPDATE and math.isfinite(last):
+        quadratic_constant[0] = max(quadratic_constant[0], update / (last * last))
+    return _State(update, state.accepted, 1.0, state.iterations + 1, state.count)
+
+
+@kernel
+def _ended(status, state, residual, update, failed_at):
+    """Return ``_newton``'s result (see there)."""
+    return status, state.iterations, residual, update, state.count, failed_at
+
+
 @kernel
 def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_tolerance,
-            max_iterations, m, z, previous, history, contraction):
+            max_iterations, m, z, previous, history, size, quadratic_constant):
     """Run damped Newton + sweep from the iterate u (overwritten with the last iterate).
+
+    Each round: stop if the iterate is close enough and its residual small
+    enough; measure the step just taken (linearising a full step in the same
+    pass, a damped one once it is accepted); halve it if rejected; otherwise
+    accept it and take the next full step.
 
     Parameters
     ----------
@@ -185,7 +267,9 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
         Scratch for the iterate before a step (the damping falls back on it).
     history : ndarray, shape (max_iterations + 2,)
         Output: relative residual of each accepted iterate.
-    contraction : ndarray, shape (1,)
+    size : ndarray, shape (4,)
+        Output: ``max_n |u_k(n)|`` of the last iterate measured (the converged one).
+    quadratic_constant : ndarray, shape (1,)
         In and out: the quadratic-convergence constant c measured so far (0:
         none yet; module docstring).
 
@@ -196,70 +280,61 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
         (relative, see the module docstring), number of ``history`` entries,
         and the step at which a singular or invalid state was met (-1: none).
     """
-    big_n = u.shape[1] - 1
     residual_k = np.empty(4)
-    size_k = np.empty(4)
     change_k = np.empty(4)
-    update = math.inf
-    accepted = math.inf     # residual of the last accepted iterate
-    step_length = 1.0
-    iterations = 0
-    count = 0
+    state = _State(math.inf, math.inf, 1.0, 0, 0)
     while True:
-        predicted = contraction[0] * update * update if contraction[0] > 0.0 else math.inf
-        if step_length == 1.0 and (update <= tolerance
-                                   or QUADRATIC_SAFETY * predicted <= tolerance):
+        if _close_enough(state, quadratic_constant[0], tolerance):
             # Only the residual can still be missing: check it alone first (no
             # Jacobian, no sweep); it usually ends the solve.
-            code, failed_at, residual = residual_pass(scheme, u, d, constants, h0, v0, x0, m,
-                                                      z, residual_k, size_k)
+            code, _, residual = residual_pass(scheme, u, d, constants, h0, v0, x0, m, z,
+                                              residual_k, size)
             if code == _OK and residual <= residual_tolerance:
-                history[count] = residual
-                if update > tolerance:
-                    update = predicted
-                return _CONVERGED, iterations, residual, update, count + 1, -1
-        code, failed_at, residual = linearising_pass(scheme, u, d, constants, h0, v0, x0, m,
-                                                     z, residual_k, size_k)
-        if (iterations > 0 and residual > residual_tolerance
-                and residual > (1.0 - SUFFICIENT_DECREASE * step_length) * accepted):
-            # Damping: go back halfway towards the previous iterate.
-            if step_length <= MIN_STEP:
-                for k in range(4):
-                    for n in range(big_n + 1):
-                        u[k, n] = previous[k, n]
-                status = _DIVERGED if code == _INVALID else _STALLED
-                return status, iterations, accepted, update, count, failed_at
-            step_length *= 0.5
-            for k in range(4):
-                for n in range(big_n + 1):
-                    u[k, n] = 0.5 * (u[k, n] + previous[k, n])
+                state = _accept(state, residual, history)
+                update = (state.update if state.update <= tolerance else
+                          _predicted(state, quadratic_constant[0]))
+                return _ended(_CONVERGED, state, residual, update, -1)
+        full = state.step_length == 1.0
+        if full:    # usually accepted: measured and linearised in one pass
+            code, failed_at, residual = linearising_pass(scheme, u, d, constants, h0, v0, x0, m,
+                                                         z, residual_k, size)
+        else:
+            code, failed_at, residual = residual_pass(scheme, u, d, constants, h0, v0, x0, m, z,
+                                                      residual_k, size)
+        if _rejected(state, residual, residual_tolerance):
+            if state.step_length <= MIN_STEP:
+                _copy(previous, u)
+                return _ended(_DIVERGED if code == _INVALID else _STALLED, state, state.accepted,
+                              state.update, failed_at)
+            state = _halve(u, previous, state)
             continue
         if code == _INVALID:
-            return _DIVERGED, iterations, math.inf, update, count, failed_at
-        accepted = residual
-        history[count] = residual
-        count += 1
-        if iterations == max_iterations:
-            return _MAX_ITERATIONS, iterations, residual, update, count, -1
+            return _ended(_DIVERGED, state, math.inf, state.update, failed_at)
+        if not full:
+            code, failed_at, _ = linearising_pass(scheme, u, d, constants, h0, v0, x0, m, z,
+                                                  residual_k, size)
+        state = _accept(state, residual, history)
+        if state.iterations == max_iterations:
+            return _ended(_MAX_ITERATIONS, state, residual, state.update, -1)
         if code == _SINGULAR:
-            return _SINGULAR_SWEEP, iterations, residual, update, count, failed_at
-        for k in range(4):
-            for n in range(big_n + 1):
-                previous[k, n] = u[k, n]
-        back_substitute(m, z, h0, v0, x0, hf, u, change_k)
-        last = update if step_length == 1.0 else math.inf
-        update = _relative_max(change_k, size_k)
-        if update > ROUNDING_UPDATE and math.isfinite(last):
-            contraction[0] = max(contraction[0], update / (last * last))
-        step_length = 1.0
-        iterations += 1
+            return _ended(_SINGULAR_SWEEP, state, residual, state.update, failed_at)
+        state = _step(state, m, z, h0, v0, x0, hf, u, previous, size, change_k,
+                      quadratic_constant)
 
 
-def run_newton(problem, u, contraction):
+@kernel
+def _copy(source, target):
+    """``target[...] = source``, for arrays of shape (4, N + 1)."""
+    for k in range(4):
+        for n in range(source.shape[1]):
+            target[k, n] = source[k, n]
+
+
+def run_newton(problem, u, quadratic_constant):
     """Run the Newton kernel from u (overwritten) on its grid.
 
-    ``contraction`` (shape (1,)) carries the measured quadratic-convergence
-    constant from grid to grid (module docstring).
+    ``quadratic_constant`` (shape (1,)) carries the measured
+    quadratic-convergence constant c from grid to grid (module docstring).
 
     Returns
     -------
@@ -267,14 +342,15 @@ def run_newton(problem, u, contraction):
     """
     samples = u.shape[1]
     history = np.empty(problem.max_iterations + 2)
+    size = np.empty(4)
     work = np.empty((3, samples, 4))        # m, z and (reshaped) the previous iterate
     status, iterations, residual, update, count, step = _newton(
         problem.scheme.code, u, problem.horizon / (samples - 1), problem.constants,
         problem.altitude, problem.speed, problem.x0, problem.target, problem.tolerance,
         problem.residual_tolerance, problem.max_iterations, work[0], work[1],
-        work[2].reshape(4, samples), history, contraction)
+        work[2].reshape(4, samples), history, size, quadratic_constant)
     return Outcome(_STATUSES[status], int(iterations), float(residual), float(update),
-                   tuple(history[:count].tolist()), int(step))
+                   tuple(history[:count].tolist()), int(step), size)
 
 
 def relative_residual(problem, u):

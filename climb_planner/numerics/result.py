@@ -95,9 +95,10 @@ class ClimbSolution:
         The highest h(t_f) [ft] any gamma(0) reaches on the plan's grid, when
         the solve surveyed it: always when it failed, and when Newton from the
         ladder missed the climb (None otherwise).
-    contraction : float
-        Newton's quadratic-convergence constant c as measured by this solve
-        (``newton``; 0: not measured). A warm start from this plan starts with it.
+    quadratic_constant : float
+        Newton's quadratic-convergence constant c, ``update_{k+1} <= c
+        update_k^2``: the largest ratio this solve measured (``newton``; 0: none
+        measured). A warm start from this plan starts with it.
     climb : str
         'shallow' or 'steep': the climb asked for (``climbs``), which a
         converged plan is.
@@ -125,7 +126,7 @@ class ClimbSolution:
     coarse_iterations: int = 0
     highest_reachable: float = None
     error_estimate: float = math.nan
-    contraction: float = 0.0
+    quadratic_constant: float = 0.0
     climb: str = 'shallow'
     other_climb_gamma0: float = None
 

@@ -43,25 +43,26 @@ class _Plan(NamedTuple):
     other_climb_gamma0: float   # [rad] or None
 
 
-def _newton(problem, nodes, initial_guess, solved, contraction):
+def _newton(problem, nodes, initial_guess, solved, quadratic_constant):
     """Newton on ``nodes`` steps from a warm start, or the ladder seeded by ``solved``.
 
     Returns (u, outcome or None: a coarse grid failed, warm, coarse
     iterations, the converged grids).
     """
     if initial_guess is not None:
-        contraction[0] = max(contraction[0], initial_guess.contraction)
+        quadratic_constant[0] = max(quadratic_constant[0], initial_guess.quadratic_constant)
         u = warm_start(problem, initial_guess, nodes)
         if relative_residual(problem, u) <= WARM_START_RESIDUAL:
-            outcome = run_newton(problem, u, contraction)
+            outcome = run_newton(problem, u, quadratic_constant)
             if outcome.status is ClimbStatus.CONVERGED:
                 return u, outcome, True, 0, solved
-    u, solved, coarse_converged, coarse_iterations = ladder(problem, nodes, solved, contraction)
-    outcome = run_newton(problem, u, contraction) if coarse_converged else None
+    u, solved, coarse_converged, coarse_iterations = ladder(problem, nodes, solved,
+                                                            quadratic_constant)
+    outcome = run_newton(problem, u, quadratic_constant) if coarse_converged else None
     return u, outcome, False, coarse_iterations, solved
 
 
-def _land(problem, nodes, u, outcome, exact, contraction):
+def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     """Return (u, outcome, bound) of the climb asked for on ``nodes`` steps.
 
     Newton's (u, outcome) when it converged on that climb (``climbs.is_climb``
@@ -87,7 +88,7 @@ def _land(problem, nodes, u, outcome, exact, contraction):
                               outcome.history if outcome else (), -1), bound
     u = climbs.shoot(problem, nodes, root)
     shot = u.copy()
-    outcome = run_newton(problem, u, contraction)
+    outcome = run_newton(problem, u, quadratic_constant)
     if outcome.status in (ClimbStatus.MAX_ITERATIONS, ClimbStatus.STALLED):
         # The sweep's arithmetic cannot improve the shot (its pivots d V cos(gamma) are
         # ill-conditioned where gamma passes pi/2): the march is the plan when its residual
@@ -96,7 +97,7 @@ def _land(problem, nodes, u, outcome, exact, contraction):
         update = ROOT_TOLERANCE / (1.0 + float(np.max(np.abs(shot[1]))))
         if residual <= problem.residual_tolerance and update <= problem.tolerance:
             return shot, Outcome(ClimbStatus.CONVERGED, outcome.iterations, residual, update,
-                                 (residual,), -1), bound
+                                 (residual,), -1, np.abs(shot).max(axis=1)), bound
     return u, outcome, bound
 
 
@@ -106,24 +107,24 @@ def _grid_bound(problem, nodes):
     return grid, (grid['highest'], grid['fold_gamma0'])
 
 
-def _coarser(problem, u, nodes, exact, contraction):
+def _coarser(problem, u, nodes, exact, quadratic_constant):
     """Solve the climb on ``nodes`` steps from ``u`` resampled; return (u, outcome, iterations)."""
     coarse = resample(u, nodes, problem.scheme.guess_points)
-    first = run_newton(problem, coarse, contraction)
-    coarse, outcome, _ = _land(problem, nodes, coarse, first, exact, contraction)
+    first = run_newton(problem, coarse, quadratic_constant)
+    coarse, outcome, _ = _land(problem, nodes, coarse, first, exact, quadratic_constant)
     return coarse, outcome, first.iterations + (outcome.iterations if outcome is not first
                                                 else 0)
 
 
-def _plan(problem, nodes, initial_guess, solved, contraction, exact):
+def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
     """Solve on ``nodes`` steps the climb ``problem.climb`` (``climbs``).
 
     Newton from a warm start or the ladder, then ``_land`` on the climb asked
     for; the companion grid of the error estimate likewise.
     """
     u, first, warm, coarse_iterations, solved = _newton(problem, nodes, initial_guess, solved,
-                                                        contraction)
-    u, outcome, bound = _land(problem, nodes, u, first, exact, contraction)
+                                                        quadratic_constant)
+    u, outcome, bound = _land(problem, nodes, u, first, exact, quadratic_constant)
     if outcome is not first:
         coarse_iterations += first.iterations if first else 0
         solved = []
@@ -137,21 +138,22 @@ def _plan(problem, nodes, initial_guess, solved, contraction, exact):
     for coarse in sorted({companion_nodes(nodes, problem.scheme), max(nodes // 2, 1)}):
         if companion is not None:
             break
-        u_coarse, landed, extra = _coarser(problem, u, coarse, exact, contraction)
+        u_coarse, landed, extra = _coarser(problem, u, coarse, exact, quadratic_constant)
         coarse_iterations += extra
         if landed.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
-    estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update)
+    estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update,
+                                              outcome.size)
     if problem.scheme.bound and companion is not None:
         estimate, extra = _checked_bound(problem, companion, estimate, outcome.update, exact,
-                                         contraction)
+                                         quadratic_constant)
         coarse_iterations += extra
     other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact,
                                solved[0] if solved else companion)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate, other)
 
 
-def _checked_bound(problem, companion, bound, update, exact, contraction):
+def _checked_bound(problem, companion, bound, update, exact, quadratic_constant):
     """Check the premise of a ``Scheme.bound`` on a third grid; return (bound or nan, iterations).
 
     The bound |u_N - u_{N/2}| holds when doubling the steps at least halves the
@@ -163,7 +165,7 @@ def _checked_bound(problem, companion, bound, update, exact, contraction):
     third = coarse_nodes // 2
     if third < 1:
         return math.nan, 0
-    u, outcome, iterations = _coarser(problem, coarse, third, exact, contraction)
+    u, outcome, iterations = _coarser(problem, coarse, third, exact, quadratic_constant)
     if outcome.status is not ClimbStatus.CONVERGED:
         return math.nan, iterations
     coarser = accuracy_module.error_estimate(coarse, (third, u), problem.scheme, 0.0)
@@ -173,7 +175,7 @@ def _checked_bound(problem, companion, bound, update, exact, contraction):
     return math.nan, iterations
 
 
-def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
+def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exact):
     """Solve on the fewest steps whose error estimate meets ``accuracy`` (``accuracy`` module).
 
     Returns
@@ -182,7 +184,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
         The plan and the Newton iterations of the grids solved before it.
     """
     nodes = problem.scheme.pilot_nodes
-    plan = _plan(problem, nodes, initial_guess, [], contraction, exact)
+    plan = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact)
     before = 0
     for _ in range(accuracy_module.ACCURACY_ROUNDS):
         if plan.outcome.status is not ClimbStatus.CONVERGED or plan.error_estimate <= accuracy:
@@ -201,7 +203,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact):
         before += plan.outcome.iterations + plan.coarse_iterations
         seed = [plan.companion, (nodes, plan.u)] if plan.companion else [(nodes, plan.u)]
         nodes = needed
-        plan = _plan(problem, nodes, None, seed, contraction, exact)
+        plan = _plan(problem, nodes, None, seed, quadratic_constant, exact)
     return plan, before
 
 
@@ -298,13 +300,14 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         climb=check_input('climb', climb))
     nodes = check_input('nodes', nodes)
     accuracy = check_input('accuracy', accuracy)
-    contraction = np.zeros(1)
+    quadratic_constant = np.zeros(1)
     exact = climbs.exact_survey(problem)
     if accuracy:
-        plan, before = _plan_to_accuracy(problem, accuracy, initial_guess, contraction, exact)
+        plan, before = _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant,
+                                         exact)
     else:
-        plan, before = _plan(problem, nodes, initial_guess, [], contraction, exact), 0
-    u, (status, iterations, residual, update, history, step), bound = (
+        plan, before = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact), 0
+    u, (status, iterations, residual, update, history, step, _), bound = (
         plan.u, plan.outcome, plan.bound)
     turns = climbs.wrapped(u[1, 0]) - u[1, 0]
     gamma = u[1] + turns if turns else u[1]
@@ -330,7 +333,7 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         scheme=scheme, warm_start=plan.warm,
         coarse_iterations=before + plan.coarse_iterations,
         highest_reachable=None if bound is None else bound[0],
-        contraction=float(contraction[0]),
+        quadratic_constant=float(quadratic_constant[0]),
         climb=problem.climb,
         other_climb_gamma0=plan.other_climb_gamma0 if status is ClimbStatus.CONVERGED else None,
         error_estimate=(plan.error_estimate if status in (ClimbStatus.CONVERGED,
