@@ -30,7 +30,7 @@ from .numerics import accuracy, landscape, reach
 from .numerics.guess import resample, straight_line_guess
 from .numerics.model import PAPER_AIRCRAFT
 from .numerics.newton import linearising_pass, residual_pass
-from .numerics.schemes import EULER, prolong_rk8, RK8, SCHEMES, uniform_grid
+from .numerics.schemes import EULER, prolong_rk8, RK8, SCHEMES
 from .numerics.solver import solve_climb
 from .numerics.sweep import back_substitute
 from .ros import cdr, poses
@@ -98,7 +98,6 @@ def _compile_guesses():
     accuracy.error_estimate(u, (4, coarse), euler, 0.0)         # at the plan's own samples
     accuracy.error_estimate(u, (3, resample(u, 3)), euler, 0.0)  # interpolated
     prolong_rk8(coarse, np.empty((4, 9)), 5.0, PAPER_AIRCRAFT.kernel_constants())
-    uniform_grid(40.0, 8)
 
 
 def _helper():

@@ -213,7 +213,7 @@ def test_refusal_warnings_are_throttled_and_count_the_rest(monkeypatch):
 def test_bytes_an_rmw_would_not_read_fall_back_to_message_objects(ros, monkeypatch):
     """Forced: every topic's bytes 'mismatch'; the node warns and publishes message objects."""
     monkeypatch.setattr(node_module.diagnostics, 'cdr_mismatches',
-                        lambda: ['~/trajectory', '~/path', '/diagnostics'])
+                        lambda: ['~/trajectory', '~/path'])
     planner = node_module.ClimbPlannerNode(namespace='/objects')
     planner.make_ready()
     stop = threading.Event()
@@ -239,4 +239,4 @@ def test_bytes_an_rmw_would_not_read_fall_back_to_message_objects(ros, monkeypat
     expected = references.path_message(local.t, local.h, local.gamma, local.x, path.header.stamp,
                                        'map', 500)
     assert path == expected
-    assert values['messages'].startswith('message objects (~/trajectory, ~/path, /diagnostics')
+    assert values['messages'].startswith('message objects (~/trajectory, ~/path')

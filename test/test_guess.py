@@ -1,15 +1,15 @@
 """Time grids and resampling between them: linear against numpy.interp, cubic and quintic exact."""
 
-from climb_planner.numerics.guess import resample
-from climb_planner.numerics.schemes import uniform_grid
+from climb_planner.numerics.guess import resample, straight_line_guess
 import numpy as np
 import pytest
 
 
 @pytest.mark.parametrize('nodes', [1, 2, 3, 7, 8, 16, 64, 777, 10_000, 99_999, 1_000_000])
-def test_uniform_grid_is_linspace_bit_for_bit(nodes):
-    for end in (1.0, 40.0, 0.1, 123.456, 1e-3, 7e5):
-        assert np.array_equal(uniform_grid(end, nodes), np.linspace(0.0, end, nodes + 1))
+def test_the_straight_line_is_at_the_plan_times_bit_for_bit(nodes):
+    """Its fractions of the way are those of the plan's t = np.linspace(0, t_f, N + 1)."""
+    line = straight_line_guess(1.0, 960.0, 40.0, 0.0, 0.0, nodes)
+    assert np.array_equal(line[0], np.linspace(0.0, 1.0, nodes + 1))
 
 
 def test_a_read_only_plan_resamples_like_a_writable_one():

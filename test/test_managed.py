@@ -63,9 +63,10 @@ def test_a_plan_is_served_in_the_active_state_only(managed):
     assert managed.process.wait_for_output('ready: /climb_planner/plan')
     result = tester.plan(PAPER)
     assert result.successful, result.reason
-    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+    number = int(messages.parse_reason(result.reason)['plan'])
+    assert tester.spin_until(lambda: any(messages.trajectory_plan(m) == number
                                          for m in tester.trajectories))
-    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    trajectory = next(m for m in tester.trajectories if messages.trajectory_plan(m) == number)
     published = messages.solution_from_messages(result.reason, trajectory)
     np.testing.assert_array_equal(published.gamma, solve_climb(**PAPER).gamma)
     # Nothing was published for the refused request: the only trajectory is plan 1's.

@@ -10,7 +10,7 @@ import sys
 from builtin_interfaces.msg import Time
 from climb_planner import ClimbSolution, ClimbStatus, solve_climb
 from climb_planner.ros import diagnostics, messages, poses
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
@@ -163,13 +163,13 @@ def test_reason_round_trip_and_matching(solution):
     assert float(fields['gamma']) == solution.gamma[-1]
     assert float(fields['x']) == solution.x[-1]
     for message in (trajectory(solution, 7), messages.trajectory_bytes(solution, 7)):
-        assert messages.matches(reason, message) and messages.trajectory_plan(message) == 7
+        assert messages.trajectory_plan(message) == int(fields['plan']) == 7
         rebuilt = messages.solution_from_messages(reason, message)
         np.testing.assert_array_equal(rebuilt.h, solution.h)
         assert rebuilt.converged and rebuilt.iterations == solution.iterations
-    # The plan number tells, not the values: the same plan under another number does not match.
+    # The plan number tells, not the values: the same plan under another number is another.
     for number in (None, 6, 70):
-        assert not messages.matches(reason, messages.trajectory_bytes(solution, number))
+        assert messages.trajectory_plan(messages.trajectory_bytes(solution, number)) == number
     third = trajectory(solution, 7).layout.dim[2]
     assert (third.label, third.size, third.stride) == ('plan=7', 1, 1)
 
@@ -304,36 +304,23 @@ def test_path_bytes_are_the_same_without_numba():
     assert done.stdout.strip() == path_digest()
 
 
-def reference_diagnostics(stamp, statuses):
-    """Build a DiagnosticArray message object of (level, name, message, id, values) tuples."""
-    reference = DiagnosticArray(status=[
-        DiagnosticStatus(level=bytes((level,)), name=name, message=message,
-                         hardware_id=hardware_id,
-                         values=[KeyValue(key=k, value=v) for k, v in values])
-        for level, name, message, hardware_id, values in statuses])
-    reference.header.stamp = stamp
-    return reference
-
-
-@pytest.mark.parametrize('seed', range(6))
-def test_diagnostics_bytes_are_what_rclpy_serialises(solution, seed):
-    """Every level, string lengths 0-40 (each alignment), 0 to 30 values."""
-    rng = np.random.default_rng(seed)
-    text = 'abcdefghij' * 4
-
-    def word():
-        return text[:rng.integers(0, 41)]
+@pytest.mark.parametrize('seed', range(3))
+def test_the_diagnostics_message_carries_the_health_record(solution, seed):
+    """Every field of PlannerHealth.fields, through rclpy's own serialisation and back."""
     health = diagnostics.PlannerHealth()
     health.record({'target_altitude': 35000.0, 'nodes': 2500}, solution,
                   (seed + 1, Time(sec=5, nanosec=7)))
-    statuses = [health.fields('climb_planner: planner', '/climb_planner')]
-    statuses += [(int(rng.integers(0, 4)), word(), word(), word(),
-                  [(word(), word()) for _ in range(rng.integers(0, 31))])
-                 for _ in range(rng.integers(0, 4))]
+    fields = health.fields('climb_planner: planner', '/climb_planner')
     stamp = Time(sec=1_797_000_000 + seed, nanosec=999_999_999 - seed)
-    reference = reference_diagnostics(stamp, statuses)
-    assert reference.status[0] == health.status('climb_planner: planner', '/climb_planner')
-    assert_same_cdr(diagnostics.diagnostics_bytes(stamp, statuses), reference)
+    message = diagnostics.diagnostics_message(stamp, [fields, fields])
+    sent = deserialize_message(serialize_message(message), DiagnosticArray)
+    assert sent.header.stamp == stamp and len(sent.status) == 2
+    for status in sent.status:
+        assert status == health.status('climb_planner: planner', '/climb_planner')
+        assert (status.level, status.name, status.message, status.hardware_id) == (
+            bytes((fields[0],)), *fields[1:4])
+        assert [(kv.key, kv.value) for kv in status.values] == fields[4]
+    assert fields[4][:2] == [('plans served', '1'), ('plans refused', '0')]
 
 
 @pytest.mark.parametrize('frame_id', ['carte_\u00e9', '\u5730\u56f3', 'odom_\U0001f6e9',
@@ -344,16 +331,6 @@ def test_non_ascii_frame_ids_are_utf8_as_rclpy_writes_them(frame_id):
     for max_poses in (2, 7, 41):
         reference = references.path_message(s.t, s.h, s.gamma, s.x, stamp, frame_id, max_poses)
         assert_same_cdr(messages.path_bytes(s, stamp, frame_id, max_poses), reference)
-
-
-def test_non_ascii_diagnostics_are_utf8_as_rclpy_writes_them(solution):
-    texts = ['\u0394h [ft]', 'Mach \u2248 0.9', '\u9ad8\u5ea6', '\u2708\ufe0f', '']
-    statuses = [(2, '/\u00e9quipe/climb_planner: planner', texts[k % 5], '/\u00e9quipe',
-                 [(texts[(k + j) % 5], texts[(k + 2 * j) % 5]) for j in range(k)])
-                for k in range(5)]
-    stamp = Time(sec=3, nanosec=4)
-    reference = reference_diagnostics(stamp, statuses)
-    assert_same_cdr(diagnostics.diagnostics_bytes(stamp, statuses), reference)
 
 
 def test_the_bytes_self_check_passes_here_and_catches_a_wrong_layout(monkeypatch):

@@ -17,7 +17,7 @@ import numpy as np
 
 from .newton import run_newton
 from .result import ClimbStatus
-from .schemes import prolong_rk8, uniform_grid
+from .schemes import prolong_rk8
 from .._jit import kernel
 
 #: The guess never tilts the flight path beyond this angle [rad]: at pi/2 the
@@ -58,7 +58,7 @@ def straight_line_guess(target_altitude, initial_speed, horizon, initial_altitud
 def _straight_line(u, h0, hf, gamma, v0, x0, run):
     """Fill u with the straight line: h from h0 to hf and x from x0 to x0 + run, gamma, V = v0.
 
-    The fractions of the way are ``uniform_grid(1.0, N)``'s.
+    The fractions of the way are ``np.linspace(0.0, 1.0, N + 1)``'s.
     """
     big_n = u.shape[1] - 1
     fraction = 1.0 / big_n
@@ -245,7 +245,7 @@ def warm_start(problem, previous, nodes):
     """
     u = resample((previous.h, previous.gamma, previous.V, previous.x), nodes,
                  problem.scheme.guess_points)
-    s = uniform_grid(1.0, nodes)
+    s = np.linspace(0.0, 1.0, nodes + 1)
     u[0] += (problem.altitude - u[0, 0]) * (1.0 - s) + (problem.target - u[0, -1]) * s
     u[2] += problem.speed - u[2, 0]
     u[3] += problem.x0 - u[3, 0]

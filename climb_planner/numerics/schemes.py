@@ -24,26 +24,6 @@ from .model import rhs_and_jacobian
 from .._jit import kernel
 
 
-def uniform_grid(end, nodes):
-    """Return the times j end / nodes, j = 0..nodes: ``np.linspace(0, end, nodes + 1)`` exactly.
-
-    (linspace computes the same products and sets the last to ``end``, at several
-    times the cost: a few microseconds a call, several calls a small solve.)
-    """
-    grid = np.empty(nodes + 1)
-    _fill_grid(grid, end / nodes, end)
-    return grid
-
-
-@kernel
-def _fill_grid(grid, step, end):
-    """``grid[j] = j step``, the last ``end``."""
-    last = grid.shape[0] - 1
-    for j in range(last):
-        grid[j] = j * step
-    grid[last] = end
-
-
 #: Kernel codes of the schemes (``Scheme.code``).
 EULER, RK4, RK8 = 0, 1, 2
 

@@ -27,7 +27,7 @@ from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
 from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps, NO_VALID_CLIMB
-from .schemes import SCHEMES, uniform_grid
+from .schemes import SCHEMES
 
 
 class _Plan(NamedTuple):
@@ -326,7 +326,7 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         climb=problem.climb,
         shortest=(reachable_from(problem) if status is ClimbStatus.UNREACHABLE else ''))
     return ClimbSolution(
-        t=uniform_grid(problem.horizon, u.shape[1] - 1), h=u[0], gamma=gamma, V=u[2], x=u[3],
+        t=np.linspace(0.0, problem.horizon, u.shape[1]), h=u[0], gamma=gamma, V=u[2], x=u[3],
         converged=status is ClimbStatus.CONVERGED, status=status, message=message,
         iterations=iterations, residual=residual, update=update,
         residual_history=history, solve_time_s=time.perf_counter() - started,

@@ -21,8 +21,6 @@ and its elements::
     nav_msgs/Path: header {stamp {int32 sec, uint32 nanosec}, string frame_id},
         poses[] {header, pose {position {float64 x, y, z},
         orientation {float64 x, y, z, w}}}
-    diagnostic_msgs/DiagnosticArray: header, status[] {byte level, string name,
-        string message, string hardware_id, values[] {string key, string value}}
 """
 
 import functools
@@ -37,12 +35,8 @@ ENCAPSULATION = b'\x00\x01\x00\x00'
 _ENCAPSULATION = np.frombuffer(ENCAPSULATION, np.uint8)     # for the kernels
 
 
-@functools.lru_cache(maxsize=1024)
 def _string(text, misalignment):
-    """Return a CDR string (its length, bytes and NUL) after the padding that 4-aligns it.
-
-    Cached: a /diagnostics message repeats most of its keys and values.
-    """
+    """Return a CDR string (its length, bytes and NUL) after the padding that 4-aligns it."""
     data = text.encode() + b'\0'
     return bytes(-misalignment % 4) + struct.pack('<I', len(data)) + data
 
@@ -68,9 +62,6 @@ class _Writer:
 
     def uint32(self, value):
         self.put(struct.pack('<I', value), 4)
-
-    def time(self, sec, nanosec):
-        self.put(struct.pack('<iI', sec, nanosec), 4)
 
     def string(self, text):
         self.strings((text,))
@@ -119,33 +110,6 @@ def _multi_array_header(dims, count):
     writer.uint32(0)                                # data_offset
     writer.uint32(count)
     writer.align(8)
-    return writer.message()
-
-
-def diagnostic_array(stamp, statuses):
-    """Serialise a diagnostic_msgs/DiagnosticArray (header.frame_id empty).
-
-    Parameters
-    ----------
-    stamp : (int, int)
-        ``header.stamp`` as (sec, nanosec).
-    statuses : sequence of (int, str, str, str, sequence of (str, str))
-        Each DiagnosticStatus: level, name, message, hardware_id and its
-        values as (key, value).
-
-    Returns
-    -------
-    bytes
-    """
-    writer = _Writer()
-    writer.time(*stamp)
-    writer.string('')
-    writer.uint32(len(statuses))
-    for level, name, message, hardware_id, values in statuses:
-        writer.put(bytes((level,)))
-        writer.strings((name, message, hardware_id))
-        writer.uint32(len(values))
-        writer.strings([text for pair in values for text in pair])
     return writer.message()
 
 

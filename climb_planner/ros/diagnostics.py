@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 
-from . import cdr, messages
+from . import messages
 from .messages import _with_unit, failure_reason, stamp_text
 from ..numerics.result import ClimbSolution, ClimbStatus
 
@@ -72,7 +72,7 @@ class PlannerHealth:
         """Return the DiagnosticStatus ``name`` as (level, name, message, hardware_id, values).
 
         ``level`` is an int, ``values`` a list of (key, value): what
-        ``diagnostics_bytes`` writes and ``status`` builds.
+        ``diagnostics_message`` and ``status`` build.
         """
         values = {'plans served': str(self.served), 'plans refused': str(self.refused),
                   **self.notes, **self.plan, **self.last}
@@ -83,13 +83,8 @@ class PlannerHealth:
         return diagnostics_message(Time(), [self.fields(name, hardware_id)]).status[0]
 
 
-def diagnostics_bytes(stamp, statuses):
-    """Return a CDR diagnostic_msgs/DiagnosticArray of ``PlannerHealth.fields`` tuples."""
-    return cdr.diagnostic_array((stamp.sec, stamp.nanosec), statuses)
-
-
 def diagnostics_message(stamp, statuses):
-    """Return what ``diagnostics_bytes`` writes as a DiagnosticArray object."""
+    """Return a diagnostic_msgs/DiagnosticArray of ``PlannerHealth.fields`` tuples."""
     message = DiagnosticArray(status=[
         DiagnosticStatus(level=bytes((level,)), name=name, message=text,
                          hardware_id=hardware_id,
@@ -103,7 +98,7 @@ def cdr_mismatches():
     """Return the topics whose ``*_bytes`` the active RMW does not read as their objects.
 
     Each topic's writer is checked on a small message (odd lengths, a non-ASCII
-    frame id and diagnostic text): its bytes must be as long as the RMW's own
+    frame id): its bytes must be as long as the RMW's own
     serialisation of the message object and deserialise to that object. An
     empty list: the bytes are what this RMW sends.
     """
@@ -112,14 +107,10 @@ def cdr_mismatches():
                            converged=True, status=ClimbStatus.CONVERGED, message='',
                            iterations=1, residual=0.0, update=0.0)
     stamp = Time(sec=1_700_000_001, nanosec=999_999_937)
-    statuses = [(1, '/ns/planner: planner', 'hauteur atteinte \u2713', '/ns/planner',
-                 [('\u0394h [ft]', '3.5'), ('k', '')])]
     pairs = {'~/trajectory': (messages.trajectory_bytes(sample, 1),
                               messages.trajectory_message(sample, 1)),
              '~/path': (messages.path_bytes(sample, stamp, 'carte_\u00e9', 2),
-                        messages.path_message(sample, stamp, 'carte_\u00e9', 2)),
-             '/diagnostics': (diagnostics_bytes(stamp, statuses),
-                              diagnostics_message(stamp, statuses))}
+                        messages.path_message(sample, stamp, 'carte_\u00e9', 2))}
     mismatches = []
     for topic, (data, message) in pairs.items():
         try:

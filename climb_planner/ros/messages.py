@@ -379,14 +379,6 @@ def _float_or_none(text):
     return None if text == 'None' else float(text)
 
 
-def matches(reason, trajectory):
-    """Tell whether ``trajectory`` is the plan ``reason`` reports (the same plan number)."""
-    try:
-        return trajectory_plan(trajectory) == int(parse_reason(reason)['plan'])
-    except (ValueError, KeyError):
-        return False
-
-
 def _with_unit(name):
     """Return a request field's name with its unit, e.g. 'horizon [s]'."""
     return f'{name} [{FIELD_UNITS[name]}]' if name in FIELD_UNITS else name

@@ -346,9 +346,7 @@ class ClimbPlannerNode(PlannerParameters, Node):
                 name = self.get_fully_qualified_name()
                 statuses = [self._health.fields(f'{name}: planner', name)]
                 stamp = self.get_clock().now().to_msg()
-                self._diagnostics.publish(
-                    diagnostics.diagnostics_bytes(stamp, statuses) if self._as_bytes
-                    else diagnostics.diagnostics_message(stamp, statuses))
+                self._diagnostics.publish(diagnostics.diagnostics_message(stamp, statuses))
         except Exception:
             self.get_logger().error(traceback.format_exc())
 
