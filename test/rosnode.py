@@ -10,6 +10,7 @@ import tempfile
 import time
 
 from climb_planner.client import plan_request, wait_until_answering
+from climb_planner.ros import messages
 from climb_planner.ros.node import LATCHED, REQUESTS
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
@@ -231,6 +232,12 @@ def running_planner(*ros_args, planner='/climb_planner', program=None, env=None,
     finally:
         process.stop()
         client.close()
+
+
+def matches(reason, trajectory):
+    """Tell whether ``trajectory`` is the plan ``reason`` reports (the same plan number)."""
+    fields = messages.parse_reason(reason)
+    return 'plan' in fields and messages.trajectory_plan(trajectory) == int(fields['plan'])
 
 
 def raw_parameter(name, kind, **values):

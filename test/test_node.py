@@ -11,8 +11,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 import references
-from rosnode import BOOL, DOUBLE, INTEGER, PAPER, raw_parameter, running_planner, STRING
-from rosnode import tool_command
+from rosnode import BOOL, DOUBLE, INTEGER, matches, PAPER, raw_parameter, running_planner
+from rosnode import STRING, tool_command
 
 
 @pytest.fixture(scope='module')
@@ -27,9 +27,9 @@ def paper_plan(planner):
     _, tester = planner
     result = tester.plan(PAPER)
     assert result.successful, result.reason
-    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+    assert tester.spin_until(lambda: any(matches(result.reason, m)
                                          for m in tester.trajectories) and tester.paths)
-    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    trajectory = next(m for m in tester.trajectories if matches(result.reason, m))
     return result, trajectory, tester.paths[-1]
 
 
@@ -86,7 +86,7 @@ def test_late_subscriber_gets_the_last_plan(paper_plan, planner):
     _, tester = planner
     tester.subscribe()
     assert tester.spin_until(lambda: tester.trajectories and tester.paths)
-    assert messages.matches(result.reason, tester.trajectories[-1])
+    assert matches(result.reason, tester.trajectories[-1])
 
 
 def assert_refused_and_nothing_published(tester, parameters, start):
@@ -107,7 +107,7 @@ def assert_refused_and_nothing_published(tester, parameters, start):
     marker = tester.plan({**PAPER, 'nodes': 123})
     assert marker.successful
     assert tester.spin_until(lambda: len(tester.trajectories) >= 2)
-    assert messages.matches(marker.reason, tester.trajectories[1])
+    assert matches(marker.reason, tester.trajectories[1])
     return answer
 
 
@@ -148,7 +148,7 @@ def test_parameters_take_effect_on_the_next_plan(paper_plan, planner):
     try:
         result = tester.plan(PAPER)
         assert result.successful, result.reason
-        assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+        assert tester.spin_until(lambda: any(matches(result.reason, m)
                                              for m in tester.trajectories))
         assert tester.trajectories[-1].layout.dim[1].size == 778
         assert tester.spin_until(lambda: tester.paths and
@@ -205,16 +205,16 @@ def test_scheme_parameter_and_override(planner):
     result = tester.plan({**PAPER, 'nodes': 200, 'scheme': 'rk4'})
     assert result.successful, result.reason
     assert messages.parse_reason(result.reason)['scheme'] == 'rk4'
-    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+    assert tester.spin_until(lambda: any(matches(result.reason, m)
                                          for m in tester.trajectories))
-    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    trajectory = next(m for m in tester.trajectories if matches(result.reason, m))
     local = solve_climb(35000.0, 960.0, 40.0, nodes=200, scheme='rk4')
     np.testing.assert_array_equal(messages.trajectory_arrays(trajectory)['gamma'], local.gamma)
     small = tester.plan({**PAPER, 'scheme': 'rk8', 'accuracy': 1e-9})
     assert small.successful, small.reason
-    assert tester.spin_until(lambda: any(messages.matches(small.reason, m)
+    assert tester.spin_until(lambda: any(matches(small.reason, m)
                                          for m in tester.trajectories))
-    trajectory = next(m for m in tester.trajectories if messages.matches(small.reason, m))
+    trajectory = next(m for m in tester.trajectories if matches(small.reason, m))
     local = solve_climb(35000.0, 960.0, 40.0, accuracy=1e-9, scheme='rk8')
     assert local.nodes == 4 and messages.parse_reason(small.reason)['nodes'] == '4'
     np.testing.assert_array_equal(messages.trajectory_arrays(trajectory)['gamma'], local.gamma)
@@ -279,7 +279,7 @@ def test_accuracy_field_and_parameter_choose_the_steps(planner):
     assert int(fields['nodes']) == local.nodes and fields['scheme'] == 'rk4'
     assert float(fields['error_estimate']) == pytest.approx(local.error_estimate, rel=1e-3)
     assert float(fields['error_estimate']) <= 1e-9
-    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+    assert tester.spin_until(lambda: any(matches(result.reason, m)
                                          for m in tester.trajectories))
     refused = tester.plan({**PAPER, 'accuracy': 1e-9})             # Euler: too many steps
     assert not refused.successful
@@ -303,9 +303,9 @@ def test_diagnostics_report_every_plan(planner):
     _, tester = planner
     tester.subscribe()
     result = tester.plan(PAPER)
-    assert tester.spin_until(lambda: any(messages.matches(result.reason, m)
+    assert tester.spin_until(lambda: any(matches(result.reason, m)
                                          for m in tester.trajectories))
-    trajectory = next(m for m in tester.trajectories if messages.matches(result.reason, m))
+    trajectory = next(m for m in tester.trajectories if matches(result.reason, m))
     fields = messages.parse_reason(result.reason)
     status, values = tester.health(lambda v: v.get('plan') == fields['plan'])
     assert status.level == DiagnosticStatus.OK
@@ -356,7 +356,7 @@ def test_the_benchmark_stand_in_publishes_what_the_planner_does(ros):
         assert result.successful
         assert float(messages.parse_reason(result.reason)['solve_time_s']) > 0
         assert tester.spin_until(lambda: tester.trajectories and tester.paths)
-        assert messages.matches(result.reason, tester.trajectories[-1])
+        assert matches(result.reason, tester.trajectories[-1])
         expected = solve_climb(**PAPER)
         np.testing.assert_array_equal(messages.trajectory_arrays(tester.trajectories[-1])['gamma'],
                                       expected.gamma)

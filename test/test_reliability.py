@@ -12,7 +12,8 @@ import pytest
 from rcl_interfaces.msg import Parameter
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
-from rosnode import DOUBLE, INTEGER, PAPER, PlannerProcess, raw_parameter, running_planner
+from rosnode import DOUBLE, INTEGER, matches, PAPER, PlannerProcess, raw_parameter
+from rosnode import running_planner
 from strategies import plan_requests, request_problems, text, values
 
 FUZZ = settings(max_examples=80, deadline=None,
@@ -34,11 +35,11 @@ def assert_published_only_successes(client, reasons):
     """
     marker = client.plan({**PAPER, 'nodes': 123})
     assert marker.successful, marker.reason
-    assert client.spin_until(lambda: client.trajectories and messages.matches(
+    assert client.spin_until(lambda: client.trajectories and matches(
         marker.reason, client.trajectories[-1]))
     earlier = client.trajectories[:-1]
     for trajectory in earlier:
-        assert any(messages.matches(reason, trajectory) for reason in reasons)
+        assert any(matches(reason, trajectory) for reason in reasons)
     assert len(earlier) <= len(reasons)
 
 
@@ -188,7 +189,7 @@ def test_restart_under_load(planner):
                 break
         result = future.result().result
         assert result.successful, result.reason
-        assert client.spin_until(lambda: any(messages.matches(result.reason, m)
+        assert client.spin_until(lambda: any(matches(result.reason, m)
                                              for m in client.trajectories))
         # Nothing of the dead node's (its latched plan had 10001 samples) arrived:
         # the new node publishes only what it planned.
