@@ -2,7 +2,7 @@
 
 Each Newton iteration linearises the discrete system about the iterate (one
 pass over the steps: the scheme's step map, its Jacobian and the sweep's
-forward recursion, ``_pass``) and back-substitutes (``sweep.back_substitute``).
+forward recursion, ``_loop``) and back-substitutes (``sweep.back_substitute``).
 
 Convergence is judged in the max-norm relative to each state's scale
 ``scale_k = 1 + max_n |u_k(n)|`` (ft for h and x, rad for gamma, ft/s for V):
@@ -71,21 +71,7 @@ class Outcome(NamedTuple):
     update: float
     history: tuple
     step: int
-    size: np.ndarray = None     # max_n |u_k(n)| of the converged iterate (``_pass``'s)
-
-
-@kernel(inline=True)
-def _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
-    """``_loop`` with the step of the scheme with kernel ``code``.
-
-    Dispatched here, once a pass: a branch inside the loop over the nodes
-    would keep the compiler from specialising the loop to one step.
-    """
-    if code == EULER:
-        return _loop(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise)
-    if code == RK4:
-        return _loop(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise)
-    return _loop(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise)
+    size: np.ndarray = None     # max_n |u_k(n)| of the converged iterate (``_loop``'s)
 
 
 @kernel(inline=True)
@@ -154,20 +140,58 @@ def _relative_max(values, size):
     return largest
 
 
+# Each pass is compiled for one scheme with its flag a constant: a flag or a scheme tested
+# inside the loop over the nodes would cost a good part of the pass, and one kernel for
+# every scheme takes longer to compile than one a scheme (numba caches neither closures
+# nor kernels that take kernels as arguments, so these are written out).
+@kernel
+def _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
+    return _loop(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+
+
+@kernel
+def _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
+    return _loop(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
+@kernel
+def _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
+    return _loop(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+
+
+@kernel
+def _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
+    return _loop(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
+@kernel
+def _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
+    return _loop(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+
+
+@kernel
+def _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
+    return _loop(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+
+
 @kernel
 def linearising_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass``, linearising, for the scheme with kernel ``code``."""
-    return _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+    """``_loop``, linearising, for the scheme with kernel ``code``."""
+    if code == EULER:
+        return _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
+    if code == RK4:
+        return _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
+    return _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
 
 
 @kernel
 def residual_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
-    """``_pass``, residual only, for the scheme with kernel ``code``.
-
-    (Each pass is compiled with its flag a constant: tested inside the loop
-    over the nodes, it would cost a good part of the pass.)
-    """
-    return _pass(code, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+    """``_loop``, residual only, for the scheme with kernel ``code``."""
+    if code == EULER:
+        return _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size)
+    if code == RK4:
+        return _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
+    return _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
 
 
 class _State(NamedTuple):
@@ -180,7 +204,7 @@ class _State(NamedTuple):
     count: int              # entries of ``history``
 
 
-@kernel
+@kernel(inline=True)
 def _predicted(state, quadratic_constant):
     """Return the predicted next update ``c update^2`` (inf while c is not measured)."""
     if quadratic_constant > 0.0:
@@ -188,7 +212,7 @@ def _predicted(state, quadratic_constant):
     return math.inf
 
 
-@kernel
+@kernel(inline=True)
 def _close_enough(state, quadratic_constant, tolerance):
     """Tell whether the iterate, after a full step, is within tolerance of the solution."""
     return state.step_length == 1.0 and (
@@ -196,14 +220,14 @@ def _close_enough(state, quadratic_constant, tolerance):
         or QUADRATIC_SAFETY * _predicted(state, quadratic_constant) <= tolerance)
 
 
-@kernel
+@kernel(inline=True)
 def _rejected(state, residual, residual_tolerance):
     """Tell whether the step just tried leaves too much residual (the damping's test)."""
     return (state.iterations > 0 and residual > residual_tolerance
             and residual > (1.0 - SUFFICIENT_DECREASE * state.step_length) * state.accepted)
 
 
-@kernel
+@kernel(inline=True)
 def _halve(u, previous, state):
     """Go back halfway towards the previous iterate: the damped step."""
     for k in range(4):
@@ -213,14 +237,14 @@ def _halve(u, previous, state):
                   state.count)
 
 
-@kernel
+@kernel(inline=True)
 def _accept(state, residual, history):
     """Record the iterate's residual: it is the one the next step starts from."""
     history[state.count] = residual
     return _State(state.update, residual, state.step_length, state.iterations, state.count + 1)
 
 
-@kernel
+@kernel(inline=True)
 def _step(state, m, z, h0, v0, x0, hf, u, previous, size, change, quadratic_constant):
     """Take the full Newton step (the sweep's back-substitution); measure c on the way.
 
@@ -237,7 +261,7 @@ def _step(state, m, z, h0, v0, x0, hf, u, previous, size, change, quadratic_cons
     return _State(update, state.accepted, 1.0, state.iterations + 1, state.count)
 
 
-@kernel
+@kernel(inline=True)
 def _ended(status, state, residual, update, failed_at):
     """Return ``_newton``'s result (see there)."""
     return status, state.iterations, residual, update, state.count, failed_at
@@ -322,7 +346,7 @@ def _newton(scheme, u, d, constants, h0, v0, x0, hf, tolerance, residual_toleran
                       quadratic_constant)
 
 
-@kernel
+@kernel(inline=True)
 def _copy(source, target):
     """``target[...] = source``, for arrays of shape (4, N + 1)."""
     for k in range(4):

@@ -32,8 +32,8 @@ class Scheme(NamedTuple):
     """One time-stepping scheme: everything the solver reads about it.
 
     Its step map is a kernel (``euler_step``, ...) that the kernels stepping
-    (``march``, ``newton._pass``) call by ``code``: a scheme is added here and
-    in those two branches.
+    (``march``, ``newton``'s passes) call by ``code``: a scheme is added here,
+    in ``march``'s branch and in ``newton``'s two passes.
     """
 
     name: str               # as a request gives it
