@@ -73,9 +73,20 @@ def error_estimate(u, companion, scheme, update, size=None):
     stride = big_n // coarse_nodes if big_n % coarse_nodes == 0 else 0
     at = coarse if stride else resample(u, coarse_nodes, INTERPOLATION_POINTS)
     if size is None:
-        size = np.abs(u).max(axis=1)
+        size = np.empty(4)
+        _sizes(u, size)
     return (_relative_difference(u, coarse, at, stride, size)
             / ((big_n / coarse_nodes) ** scheme.estimate_order - 1.0) + update)
+
+
+@kernel
+def _sizes(u, size):
+    """``size[k] = max_n |u[k, n]|``."""
+    for k in range(4):
+        largest = 0.0
+        for n in range(u.shape[1]):
+            largest = max(largest, abs(u[k, n]))
+        size[k] = largest
 
 
 @kernel

@@ -57,18 +57,14 @@ def proxy_nodes(horizon):
 
 def exact_survey(problem):
     """Survey the exact climb of ``problem`` (``landscape.survey`` fields, as floats)."""
-    return _floats(survey(RK8, problem.constants, problem.altitude, problem.speed, problem.x0,
-                          problem.horizon, proxy_nodes(problem.horizon), problem.target))
+    return survey(RK8, problem.constants, problem.altitude, problem.speed, problem.x0,
+                  problem.horizon, proxy_nodes(problem.horizon), problem.target)
 
 
 def grid_survey(problem, nodes):
     """Survey the plan's own scheme and grid (``landscape.survey`` fields, as floats)."""
-    return _floats(survey(problem.scheme.code, problem.constants, problem.altitude, problem.speed,
-                          problem.x0, problem.horizon, nodes, problem.target))
-
-
-def _floats(fields):
-    return {name: float(value) for name, value in fields.items()}
+    return survey(problem.scheme.code, problem.constants, problem.altitude, problem.speed,
+                  problem.x0, problem.horizon, nodes, problem.target)
 
 
 def is_climb(gamma0, exact, climb):

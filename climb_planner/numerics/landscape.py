@@ -41,6 +41,8 @@ ROOT_RESIDUAL = 1e-6
 #: Columns of ``survey``'s output.
 SURVEY_FIELDS = ('fold_gamma0', 'highest', 'highest_rate', 'shallow', 'steep',
                  'lowest_gamma0', 'lowest', 'lowest_rate')
+#: ``_run``'s path when the states are not asked for.
+_NO_PATH = np.empty((4, 0))
 #: Steps of a ``survey`` call above which its climbs are split across the cores.
 PARALLEL_STEPS = 200_000
 _CORES = os.cpu_count() or 1
@@ -254,20 +256,23 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
           high=math.nan, rising=False, gamma0=math.nan, lowest=False, path=None):
     """Broadcast the arguments into ``_run``'s inputs and run it; return (out, shape).
 
-    A large survey is split across the cores (the result does not depend on it).
+    One climb (a plan's) goes straight in; a large survey is split across the
+    cores (the result does not depend on it).
     """
     given = (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)
-    if all(isinstance(a, (float, int)) for a in given):     # one climb (a plan's): as is
-        shape, inputs = (), np.array([given], dtype=float)
-    else:
-        columns = np.broadcast_arrays(*(np.asarray(a, float) for a in given))
-        shape = columns[0].shape
-        inputs = np.empty((columns[0].size, _INPUTS))
-        for k, column in enumerate(columns):
-            inputs[:, k] = column.ravel()
+    path = _NO_PATH if path is None else path
+    if all(isinstance(a, (float, int)) for a in given):
+        inputs = np.array([(h0, v0, x0, horizon / nodes) + given[4:]], dtype=float)
+        out = np.empty((1, len(SURVEY_FIELDS)))
+        _run(mode, scheme, inputs, constants, lowest, path, out)
+        return out, ()
+    columns = np.broadcast_arrays(*(np.asarray(a, float) for a in given))
+    shape = columns[0].shape
+    inputs = np.empty((columns[0].size, _INPUTS))
+    for k, column in enumerate(columns):
+        inputs[:, k] = column.ravel()
     inputs[:, _D] = inputs[:, _D] / inputs[:, _NODES]       # the horizon column holds d
     out = np.empty((inputs.shape[0], len(SURVEY_FIELDS)))
-    path = np.empty((4, 0)) if path is None else path
     workers = min(_CORES, inputs.shape[0])
     if (mode != SURVEY or workers < 2
             or float(inputs[:, _NODES].sum()) * SAMPLE_COUNT < PARALLEL_STEPS):
@@ -292,10 +297,12 @@ def survey(scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, lowes
         [rad], H [ft] and climb rate V sin(gamma) at t_f [ft/s] (dH/dt_f of
         the highest altitude); the shallow and steep roots of H = ``target``
         [rad] (nan: none, or no target); the lowest H's gamma(0), H and rate
-        when ``lowest`` (else nan).
+        when ``lowest`` (else nan). Floats for one climb given as scalars.
     """
     out, shape = _call(SURVEY, scheme, constants, h0, v0, x0, horizon, nodes, target,
                        lowest=lowest)
+    if not shape:
+        return dict(zip(SURVEY_FIELDS, out[0].tolist()))
     return {name: out[:, k].reshape(shape) for k, name in enumerate(SURVEY_FIELDS)}
 
 
