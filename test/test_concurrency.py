@@ -154,7 +154,10 @@ def test_the_executor_keeps_nothing_per_wake(ros):
 
     ``spin_until_future_complete`` on a future that stays pending (rclpy 7.1)
     adds a done-callback to it at every wake: ~140 bytes a wake, for a node's
-    whole life. Measured with tracemalloc over what rclpy's own files allocate.
+    whole life. Measured with tracemalloc over what rclpy's own files allocate,
+    but for the planner's own callbacks (its 1 Hz /diagnostics: what rclpy
+    holds of a published message object is bounded, 30-80 kB whatever the
+    count, and the soak benchmark measures the node whole).
     """
     planner = node_module.ClimbPlannerNode(namespace='/wakes')
     planner.make_ready()
@@ -167,7 +170,7 @@ def test_the_executor_keeps_nothing_per_wake(ros):
 
     planner.create_timer(0.001, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
     stop = threading.Event()
-    tracemalloc.start()
+    tracemalloc.start(32)                # frames enough to tell whose callback allocated
     server = threading.Thread(target=run.serve, args=(planner, stop))
     server.start()
     try:
@@ -180,7 +183,8 @@ def test_the_executor_keeps_nothing_per_wake(ros):
         server.join()
         tracemalloc.stop()
         planner.destroy_node()
-    rclpy_files = [tracemalloc.Filter(True, '*/rclpy/*', all_frames=True)]
+    rclpy_files = [tracemalloc.Filter(True, '*/rclpy/*', all_frames=True),
+                   tracemalloc.Filter(False, '*/climb_planner/ros/node.py', all_frames=True)]
     growth = sum(stat.size_diff for stat in after.filter_traces(rclpy_files).compare_to(
         before.filter_traces(rclpy_files), 'filename'))
     assert growth < 16 * 1024, f'{growth} bytes kept over 3000 wakes'
