@@ -220,6 +220,7 @@ def main():
     from climb_planner.numerics.guess import ladder, straight_line_guess
     from climb_planner.numerics.inputs import Problem
     from climb_planner.numerics.model import PAPER_AIRCRAFT
+    from climb_planner.numerics.schemes import SCHEMES
     first = solve_climb(**PAPER)
     assert first.converged, first.message
 
@@ -233,8 +234,8 @@ def main():
         max(5, args.repeat // 3))
     ours = ours_ten / 10
     floor = kernel_floor(first, args.repeat)
-    problem = Problem(35000.0, 960.0, 40.0, 0.0, 0.0, 0, PAPER_AIRCRAFT.kernel_constants(),
-                      1e-10, 1e-10, 50)
+    problem = Problem(35000.0, 960.0, 40.0, 0.0, 0.0, SCHEMES['euler'],
+                      PAPER_AIRCRAFT.kernel_constants(), 1e-10, 1e-10, 50)
     nested = ladder(problem, 10000, [], np.zeros(1))[0]
     _, nested_iterations = references.banded_newton(35000.0, 960.0, 40.0, 10000, nested)
     banded_nested = median_time(
