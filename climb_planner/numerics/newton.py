@@ -71,7 +71,7 @@ class Outcome(NamedTuple):
     update: float
     history: tuple
     step: int
-    size: np.ndarray = None     # max_n |u_k(n)| of the converged iterate (``_loop``'s)
+    size: np.ndarray = None     # max_n |u_k(n)| of the converged iterate (None: not known)
 
 
 @kernel(inline=True)

@@ -97,7 +97,7 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
         update = ROOT_TOLERANCE / (1.0 + float(np.max(np.abs(shot[1]))))
         if residual <= problem.residual_tolerance and update <= problem.tolerance:
             return shot, Outcome(ClimbStatus.CONVERGED, outcome.iterations, residual, update,
-                                 (residual,), -1, np.abs(shot).max(axis=1)), bound
+                                 (residual,), -1), bound
     return u, outcome, bound
 
 
