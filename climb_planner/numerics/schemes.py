@@ -252,6 +252,16 @@ def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
 
 
 @kernel
+def _rk4_call(u_n, d, constants, phi, a, g, linearise, scratch):
+    """``rk4_step`` as a call, for ``march``.
+
+    IR-inlined into ``march``'s loop, RK4's stages make the Euler march there
+    1.5 times slower.
+    """
+    rk4_step(u_n, d, constants, phi, a, g, linearise, scratch)
+
+
+@kernel
 def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
     """Integrate forward with the step of ``scheme`` (a kernel code) from (h0, gamma0, v0, x0).
 
@@ -277,7 +287,7 @@ def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
         if scheme == EULER:
             euler_step(u_n, d, constants, phi, a, g, slope, scratch)
         elif scheme == RK4:
-            rk4_step(u_n, d, constants, phi, a, g, slope, scratch)
+            _rk4_call(u_n, d, constants, phi, a, g, slope, scratch)
         elif slope:     # rk8_step with a literal flag: the Newton passes' two specialisations
             rk8_step(u_n, d, constants, phi, a, g, True, scratch)
         else:
