@@ -6,14 +6,16 @@ node calls ``precompile()`` before it says ``ready``, so no request ever waits
 for the compiler.
 
 Every kernel has one specialisation (its arguments are always arrays of the
-same kinds, floats and ints); ``precompile`` reaches all of them by running
-tiny solves down every path (every scheme, the coarse-grid ladder, a warm start,
-a steep climb and an unreachable target: the surveys of ``landscape``), the
-feasibility answers (``reach``) and writing a tiny ~/path. With an empty cache
-it compiles the landscape's kernels and the ~/path writer in a second process
-while this one compiles the sweep, every scheme's passes and the guesses'
-kernels, then Newton, loading the other's work from the cache.
-When the cache is complete (a marker file) it only loads. The helper runs in a session
+same kinds, floats and ints; ``rk8_step`` has two, for its literal flag);
+``precompile`` reaches all of them by running tiny solves down every path (every
+scheme, the coarse-grid ladder, a warm start, a steep climb and an unreachable
+target: the surveys of ``landscape``), the feasibility answers (``reach``) and
+writing a tiny ~/path. With an empty cache a second process compiles the steps'
+kernels, then the marches and searches of ``landscape``, then the ~/path writer,
+while this one compiles the sweep and the guesses' kernels, then (the steps
+cached) every scheme's passes, then Newton: each loads the other's work from the
+cache, and no kernel is compiled twice. When the cache is complete (a marker
+file) it only loads. The helper runs in a session
 of its own (a terminal's Ctrl-C reaches the node only) and ends when this
 process does, however it ends; ``stop_helper`` ends it at once.
 """
@@ -26,21 +28,46 @@ import time
 import numpy as np
 
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
-from .numerics import accuracy, landscape, reach
+from .numerics import accuracy, landscape, reach, schemes
 from .numerics.guess import resample, straight_line_guess
 from .numerics.model import PAPER_AIRCRAFT
 from .numerics.newton import linearising_pass, residual_pass
-from .numerics.schemes import EULER, prolong_rk8, RK8, SCHEMES
+from .numerics.schemes import EULER, prolong_rk8, RK8, rk8_step, SCHEMES, STEP_SCRATCH
 from .numerics.solver import solve_climb
-from .numerics.sweep import back_substitute
+from .numerics.sweep import back_substitute, forward_step
 from .ros import cdr, poses
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the landscape's kernels are in the cache.
+#: Printed by the helper process when the steps' kernels, then the landscape's, are in the cache.
+_STEPS_DONE = 'steps compiled'
 _LANDSCAPE_DONE = 'landscape compiled'
 #: Whether this process has run ``precompile`` to the end.
 _done = False
+
+
+def _compile_sweep():
+    """Compile the sweep: its forward step (the passes call it) and its back-substitution."""
+    coefficients = np.zeros((2, 4))
+    forward_step(0, np.zeros((4, 4)), np.zeros(4), 0.0, 0.0, 0.0, coefficients, coefficients)
+    back_substitute(coefficients, coefficients, 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
+                    np.empty(4))
+
+
+def _compile_steps():
+    """Compile the kernels the schemes' steps call, and ``rk8_step`` itself.
+
+    ``rk8_step`` for either literal ``linearise`` flag (the specialisations its
+    callers compile); ``euler_step`` and ``rk4_step`` are inlined into theirs.
+    """
+    vector, matrix, scratch = (numba.typeof(np.empty(shape)) for shape in ((4,), (4, 4),
+                                                                           STEP_SCRATCH))
+    for linearise in (True, False):
+        rk8_step.compile((vector, numba.float64, vector, vector, matrix, vector,
+                          numba.types.literal(linearise), scratch))
+    zeros = (0.0, 0.0, 0.0)
+    schemes._scaled(1.0, (0.0, 0.0, 0.0, 0.0))                 # euler_step's
+    schemes._chain((zeros,) * 4, (zeros,) * 4, 1.0)             # rk4_step's
 
 
 def _compile_passes():
@@ -73,8 +100,12 @@ def _build_path():
 
 
 def _compile_landscape():
-    """Compile the marches and the searches of ``landscape`` (every scheme's surveys)."""
+    """Compile the marches and the searches of ``landscape`` (every scheme's surveys).
+
+    And ``prolong_rk8``, ``rk8``'s guess: a march too.
+    """
     constants = PAPER_AIRCRAFT.kernel_constants()
+    prolong_rk8(np.zeros((4, 2)), np.empty((4, 5)), 10.0, constants)
     landscape.march_path(EULER, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 4)
     landscape.survey(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, lowest=True)
     landscape.roots_in(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, 1.0, 1.3, True, 1.1)
@@ -89,7 +120,10 @@ def _answer_reach():
 
 
 def _compile_guesses():
-    """Compile the kernels of the guesses and the error estimate (``guess``, ``accuracy``)."""
+    """Compile the kernels of the guesses and the error estimate (``guess``, ``accuracy``).
+
+    (``rk8``'s guess, ``prolong_rk8``, is a march: see ``_compile_landscape``.)
+    """
     u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 8)
     for points in sorted({scheme.guess_points for scheme in SCHEMES.values()}):
         coarse = resample(u, 4, points)
@@ -97,11 +131,12 @@ def _compile_guesses():
     euler = SCHEMES['euler']
     accuracy.error_estimate(u, (4, coarse), euler, 0.0)         # at the plan's own samples
     accuracy.error_estimate(u, (3, resample(u, 3)), euler, 0.0)  # interpolated
-    prolong_rk8(coarse, np.empty((4, 9)), 5.0, PAPER_AIRCRAFT.kernel_constants())
 
 
 def _helper():
-    """Body of the helper process: the landscape's kernels, then ~/path."""
+    """Body of the helper process: the steps, the landscape's kernels, then ~/path."""
+    _compile_steps()
+    print(_STEPS_DONE, flush=True)
     _compile_landscape()
     print(_LANDSCAPE_DONE, flush=True)
     _build_path()
@@ -174,10 +209,11 @@ def precompile():
     if marker is not None and not os.path.exists(marker) and (os.cpu_count() or 1) > 1:
         helper = _start_helper()
     try:
-        back_substitute(np.zeros((2, 4)), np.zeros((2, 4)), 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
-                        np.empty(4))
-        _compile_passes()
+        _compile_sweep()
         _compile_guesses()
+        if helper is not None:
+            helper.stdout.readline()    # the steps are cached (or the helper died)
+        _compile_passes()               # loads the steps
         if helper is not None:
             helper.stdout.readline()    # the landscape is cached (or the helper died)
         _solve_reachable()              # compiles Newton; loads the landscape

@@ -82,8 +82,10 @@ def test_every_request_finds_its_kernels_compiled():
         'numerics.schemes.prolong_rk8',
         'numerics.sweep.back_substitute', 'ros.poses._fill_poses',
         'ros.cdr._path_message')} <= compiled
-    # One specialisation per kernel (0: inlined into its callers, or loaded from the cache).
-    assert all(count <= 1 for count in result['before'].values()), result['before']
+    # One specialisation per kernel (0: inlined into its callers, or loaded from the cache),
+    # rk8_step's two: its callers pass a literal True or False.
+    assert all(count <= (2 if name.endswith('.rk8_step') else 1)
+               for name, count in result['before'].items()), result['before']
 
 
 @needs_numba
