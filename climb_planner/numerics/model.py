@@ -122,7 +122,7 @@ AIRCRAFT_DESCRIPTIONS = {
 }
 
 
-@kernel(inline=True)
+@kernel
 def rhs_and_jacobian(h, gamma, V, constants):
     """Return f(u) and df/du at one state.
 
@@ -139,8 +139,10 @@ def rhs_and_jacobian(h, gamma, V, constants):
     (tuple, tuple)
         ``f = (h', gamma', V', x')`` and ``jac``, the rows of df/du over the
         columns h, gamma, V: ``jac[k][j] = d f_k / d u_j``; the x column is
-        zero. Tuples, inlined: the compiled callers keep them in registers,
-        and one that uses only f does not compute the Jacobian.
+        zero. Tuples: LLVM inlines this kernel into each compiled caller,
+        which keeps them in registers (one that uses only f does not compute
+        the Jacobian). An ordinary kernel, not IR-inlined: numba compiles it
+        once, not again inside each of the eight kernels that call it.
     """
     drag_k, lift_k, inv_b9, g, sin_e3, cos_e3 = (
         constants[0], constants[1], constants[2], constants[3], constants[4], constants[5])
