@@ -40,7 +40,7 @@ import numpy as np
 
 from .result import ClimbStatus
 from .schemes import EULER, euler_step, RK4, rk4_step, rk8_step, STEP_SCRATCH
-from .sweep import back_substitute, forward_step
+from .sweep import back_substitute, forward_step, forward_step_inlined
 from .._jit import kernel
 
 #: Damped Newton: a step of length lam is accepted when the residual falls to
@@ -75,13 +75,15 @@ class Outcome(NamedTuple):
 
 
 @kernel(inline=True)
-def _loop(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
+def _loop(step, forward, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
     """Measure the residual of u and, if asked, linearise about u and start the sweep.
 
     Parameters
     ----------
     step : function
         ``schemes.euler_step``, ``rk4_step`` or ``rk8_step``.
+    forward : function
+        ``sweep.forward_step`` or ``forward_step_inlined``.
     u : ndarray, shape (4, N + 1)
         The iterate.
     d : float
@@ -121,7 +123,7 @@ def _loop(step, u, d, constants, h0, v0, x0, m, z, residual, size, linearise):
         step(u_n, d, constants, phi, a, g, linearise, scratch)
         for k in range(4):
             residual[k] = max(residual[k], abs(u[k, n + 1] - phi[k]))
-        if linearise and not forward_step(n, a, g, h0, v0, x0, m, z):
+        if linearise and not forward(n, a, g, h0, v0, x0, m, z):
             return _SINGULAR, n, _relative_max(residual, size)
     total = 0.0
     for k in range(4):
@@ -146,32 +148,38 @@ def _relative_max(values, size):
 # nor kernels that take kernels as arguments, so these are written out).
 @kernel
 def _linearise_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
-    return _loop(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+    return _loop(euler_step, forward_step_inlined, u, d, constants, h0, v0, x0, m, z, residual,
+                 size, True)
 
 
 @kernel
 def _residual_euler(u, d, constants, h0, v0, x0, m, z, residual, size):
-    return _loop(euler_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+    return _loop(euler_step, forward_step, u, d, constants, h0, v0, x0, m, z, residual,
+                 size, False)
 
 
 @kernel
 def _linearise_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
-    return _loop(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+    return _loop(rk4_step, forward_step, u, d, constants, h0, v0, x0, m, z, residual,
+                 size, True)
 
 
 @kernel
 def _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size):
-    return _loop(rk4_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+    return _loop(rk4_step, forward_step, u, d, constants, h0, v0, x0, m, z, residual,
+                 size, False)
 
 
 @kernel
 def _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
-    return _loop(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, True)
+    return _loop(rk8_step, forward_step, u, d, constants, h0, v0, x0, m, z, residual,
+                 size, True)
 
 
 @kernel
 def _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
-    return _loop(rk8_step, u, d, constants, h0, v0, x0, m, z, residual, size, False)
+    return _loop(rk8_step, forward_step, u, d, constants, h0, v0, x0, m, z, residual,
+                 size, False)
 
 
 @kernel
