@@ -106,7 +106,10 @@ def kernel(function=None, *, inline=False):
         return lambda f: kernel(f, inline=inline)
     if _njit is None:
         return function
-    options = {'nogil': True, 'error_model': 'numpy', 'inline': 'always' if inline else 'never'}
+    # No C-callable wrapper: no kernel is passed around as a first-class function (those
+    # passed to an IR-inlined one are resolved when it is compiled); ~2% less compile time.
+    options = {'nogil': True, 'error_model': 'numpy', 'inline': 'always' if inline else 'never',
+               'no_cfunc_wrapper': True}
     if CACHE_DIRECTORY is None:
         return _njit(**options)(function)
     with _numba_cache_dir(CACHE_DIRECTORY):

@@ -273,7 +273,8 @@ def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
     has that many columns. (One kernel for every scheme: the branch per step
     costs nothing measurable, a kernel each would cost its compile time.)
     """
-    u_n = np.array([h0, gamma0, v0, x0])
+    u_n = np.empty(4)               # filled: np.array of a list is one more numba kernel
+    u_n[0], u_n[1], u_n[2], u_n[3] = h0, gamma0, v0, x0
     phi = np.empty(4)
     a = np.empty((4, 4))
     g = np.empty(4)
