@@ -88,6 +88,59 @@ def test_every_request_finds_its_kernels_compiled():
                for name, count in result['before'].items()), result['before']
 
 
+#: A sitecustomize that records the kernels numba compiles in each process it starts in
+#: (precompile's helper process included), as a JSON list in $COMPILE_RECORD/<pid>.json.
+RECORD_COMPILES = """
+import atexit, json, os
+from numba.core import event
+
+compiled = []
+
+
+class Record(event.Listener):
+    def on_start(self, ev):
+        dispatcher = ev.data.get('dispatcher')
+        if dispatcher is not None:
+            function = dispatcher.py_func
+            compiled.append(f'{function.__module__}.{function.__qualname__}')
+
+    def on_end(self, ev):
+        pass
+
+
+event.register('numba:compile', Record())
+path = os.path.join(os.environ['COMPILE_RECORD'], f'{os.getpid()}.json')
+atexit.register(lambda: open(path, 'w').write(json.dumps(compiled)))
+"""
+
+
+@needs_numba
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='one core: no helper process')
+def test_a_cold_start_compiles_no_kernel_twice(tmp_path):
+    """With an empty cache, precompile and its helper each compile a part, loading the other's."""
+    site = tmp_path / 'site'
+    site.mkdir()
+    (site / 'sitecustomize.py').write_text(RECORD_COMPILES)
+    record = tmp_path / 'record'
+    record.mkdir()
+    path = os.pathsep.join(filter(None, [str(site), os.environ.get('PYTHONPATH')]))
+    done = subprocess.run([sys.executable, '-m', 'climb_planner.precompile'],
+                          capture_output=True, text=True, timeout=600,
+                          env={**os.environ, 'PYTHONPATH': path, 'COMPILE_RECORD': str(record),
+                               'NUMBA_CACHE_DIR': str(tmp_path / 'cache')})
+    assert done.returncode == 0, done.stderr
+    processes = [[name for name in json.loads(file.read_text())
+                  if name.startswith('climb_planner.')] for file in record.glob('*.json')]
+    assert len(processes) == 2 and all(processes), processes    # the node's and the helper's
+    first, second = (set(names) for names in processes)
+    assert not first & second
+    assert {'climb_planner.numerics.newton._newton', 'climb_planner.numerics.landscape._run',
+            'climb_planner.numerics.schemes.rk8_step'} <= first | second
+    for names in processes:     # once each (rk8_step: once for each literal flag)
+        assert all(names.count(name) <= (2 if name.endswith('.rk8_step') else 1)
+                   for name in names), names
+
+
 @needs_numba
 def test_every_kernel_releases_the_gil():
     from climb_planner.numerics import landscape, model, newton, schemes, sweep
