@@ -10,12 +10,12 @@ same kinds, floats and ints; ``rk8_step`` has two, for its literal flag);
 ``precompile`` reaches all of them by running tiny solves down every path (every
 scheme, the coarse-grid ladder, a warm start, a steep climb and an unreachable
 target: the surveys of ``landscape``), the feasibility answers (``reach``) and
-writing a tiny ~/path. With an empty cache a second process compiles the steps'
-kernels, then the marches and searches of ``landscape``, then the ~/path writer,
-while this one compiles the sweep and the guesses' kernels, then (the steps
-cached) every scheme's passes, then Newton: each loads the other's work from the
-cache, and no kernel is compiled twice. When the cache is complete (a marker
-file) it only loads. The helper runs in a session
+writing a tiny ~/path. With an empty cache a second process compiles the model,
+then the steps' kernels, then the marches and searches of ``landscape``, then the
+~/path writer, while this one compiles the sweep and the guesses' kernels, then
+Euler's passes (the model cached), the other passes (the steps cached), then
+Newton: each loads the other's work from the cache, and no kernel is compiled
+twice. When the cache is complete (a marker file) it only loads. The helper runs in a session
 of its own (a terminal's Ctrl-C reaches the node only) and ends when this
 process does, however it ends; ``stop_helper`` ends it at once.
 """
@@ -28,9 +28,9 @@ import time
 import numpy as np
 
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
-from .numerics import accuracy, landscape, reach, schemes
+from .numerics import accuracy, landscape, newton, reach, schemes
 from .numerics.guess import resample, straight_line_guess
-from .numerics.model import PAPER_AIRCRAFT
+from .numerics.model import PAPER_AIRCRAFT, rhs_and_jacobian
 from .numerics.newton import linearising_pass, residual_pass
 from .numerics.schemes import EULER, prolong_rk8, RK8, rk8_step, SCHEMES, STEP_SCRATCH
 from .numerics.solver import solve_climb
@@ -39,7 +39,9 @@ from .ros import cdr, poses
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the steps' kernels, then the landscape's, are in the cache.
+#: Printed by the helper process when the model's kernels, the steps', then the landscape's,
+#: are in the cache.
+_MODEL_DONE = 'model compiled'
 _STEPS_DONE = 'steps compiled'
 _LANDSCAPE_DONE = 'landscape compiled'
 #: Whether this process has run ``precompile`` to the end.
@@ -54,8 +56,16 @@ def _compile_sweep():
                     np.empty(4))
 
 
+def _compile_model():
+    """Compile the model and the small kernels of Euler's step (all Euler's passes need)."""
+    u_n, increment = np.zeros(4), (0.0, 0.0, 0.0, 0.0)
+    rhs_and_jacobian(0.0, 0.0, 1.0, PAPER_AIRCRAFT.kernel_constants())
+    schemes._finish(u_n, increment, np.zeros((4, 4)), np.empty(4))
+    schemes._scaled(1.0, increment)
+
+
 def _compile_steps():
-    """Compile the kernels the schemes' steps call, and ``rk8_step`` itself.
+    """Compile ``rk8_step`` and the small kernels of ``rk4_step`` (after ``_compile_model``).
 
     ``rk8_step`` for either literal ``linearise`` flag (the specialisations its
     callers compile); ``euler_step`` and ``rk4_step`` are inlined into theirs.
@@ -66,17 +76,27 @@ def _compile_steps():
         rk8_step.compile((vector, numba.float64, vector, vector, matrix, vector,
                           numba.types.literal(linearise), scratch))
     zeros = (0.0, 0.0, 0.0)
-    schemes._scaled(1.0, (0.0, 0.0, 0.0, 0.0))                 # euler_step's
-    schemes._chain((zeros,) * 4, (zeros,) * 4, 1.0)             # rk4_step's
+    schemes._chain((zeros,) * 4, (zeros,) * 4, 1.0)
+
+
+def _pass_arguments():
+    """Return the arguments of a pass (``newton``) after its scheme: 4 steps of a straight line."""
+    coefficients = np.empty((5, 4))
+    return (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4), 10.0,
+            PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, coefficients, coefficients,
+            np.empty(4), np.empty(4))
+
+
+def _compile_euler_passes():
+    """Compile Euler's two passes: they need the model's kernels only, not the other steps'."""
+    for compiled in (newton._linearise_euler, newton._residual_euler):
+        compiled(*_pass_arguments())
 
 
 def _compile_passes():
-    """Compile Newton's two passes (linearising and residual-only; every scheme in each)."""
-    u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4)
-    coefficients = np.empty((5, 4))
+    """Compile Newton's two passes, linearising and residual-only, of every scheme."""
     for compiled in (linearising_pass, residual_pass):
-        compiled(EULER, u, 10.0, PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0,
-                 coefficients, coefficients, np.empty(4), np.empty(4))
+        compiled(EULER, *_pass_arguments())
 
 
 def _solve_reachable():
@@ -134,7 +154,9 @@ def _compile_guesses():
 
 
 def _helper():
-    """Body of the helper process: the steps, the landscape's kernels, then ~/path."""
+    """Body of the helper process: the model, the steps, the landscape's kernels, then ~/path."""
+    _compile_model()
+    print(_MODEL_DONE, flush=True)
     _compile_steps()
     print(_STEPS_DONE, flush=True)
     _compile_landscape()
@@ -211,6 +233,9 @@ def precompile():
     try:
         _compile_sweep()
         _compile_guesses()
+        if helper is not None:
+            helper.stdout.readline()    # the model is cached (or the helper died)
+        _compile_euler_passes()         # loads the model
         if helper is not None:
             helper.stdout.readline()    # the steps are cached (or the helper died)
         _compile_passes()               # loads the steps
