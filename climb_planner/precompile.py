@@ -57,7 +57,10 @@ def _compile_sweep():
 
 
 def _compile_model():
-    """Compile the model and the small kernels of Euler's step (all Euler's passes need)."""
+    """Compile the model and the small kernels Euler's step calls.
+
+    That is all Euler's passes need besides the sweep's forward step.
+    """
     u_n, increment = np.zeros(4), (0.0, 0.0, 0.0, 0.0)
     rhs_and_jacobian(0.0, 0.0, 1.0, PAPER_AIRCRAFT.kernel_constants())
     schemes._finish(u_n, increment, np.zeros((4, 4)), np.empty(4))
