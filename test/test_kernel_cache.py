@@ -30,7 +30,7 @@ from climb_planner.ros import cdr, poses
 
 def signatures():
     return {f'{m.__name__}.{n}': len(k.signatures)
-            for m in (cdr, landscape, model, newton, poses, schemes, sweep)
+            for m in (landscape, model, newton, poses, schemes, sweep)
             for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
 
 precompile.precompile()
@@ -80,8 +80,7 @@ def test_every_request_finds_its_kernels_compiled():
         'numerics.newton._newton', 'numerics.newton.linearising_pass',
         'numerics.newton.residual_pass', 'numerics.landscape._run',
         'numerics.schemes.prolong_rk8',
-        'numerics.sweep.back_substitute', 'ros.poses._fill_poses',
-        'ros.cdr._path_message')} <= compiled
+        'numerics.sweep.back_substitute', 'ros.poses._fill_poses')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache),
     # rk8_step's two: its callers pass a literal True or False.
     assert all(count <= (2 if name.endswith('.rk8_step') else 1)
@@ -144,8 +143,8 @@ def test_a_cold_start_compiles_no_kernel_twice(tmp_path):
 @needs_numba
 def test_every_kernel_releases_the_gil():
     from climb_planner.numerics import landscape, model, newton, schemes, sweep
-    from climb_planner.ros import cdr, poses
-    kernels = [k for m in (cdr, landscape, model, newton, poses, schemes, sweep)
+    from climb_planner.ros import poses
+    kernels = [k for m in (landscape, model, newton, poses, schemes, sweep)
                for k in vars(m).values()
                if hasattr(k, 'targetoptions')]
     assert len(kernels) >= 15

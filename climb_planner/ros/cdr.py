@@ -4,11 +4,12 @@ Building Python message objects costs ~20 us a pose, and rclpy then walks them
 again to serialise; the layouts are fixed, so they are written here and the
 publisher sends the bytes as they are (``Publisher.publish`` takes ``bytes``):
 a Float64MultiArray is its header (cached) joined with its rows; a nav_msgs/Path
-is written pose by pose by a kernel (``_jit``; the poses' own: ``poses``).
-The figures are in docs/benchmarks.md. The output is
-what ``rclpy.serialization.serialize_message`` gives for the same message
-objects, byte for byte except the padding, which rclpy leaves uninitialised and
-this writes as zeros (tested).
+is its header and first pose joined with the other poses, which share one layout
+and are written as one numpy record array (the poses' values: ``poses``). The
+figures are in docs/benchmarks.md. The output is what
+``rclpy.serialization.serialize_message`` gives for the same message objects,
+byte for byte except the padding, which rclpy leaves uninitialised and this
+writes as zeros (tested).
 
 CDR as ROS 2 sends it (XCDR1, little endian): the 4-byte encapsulation header
 ``00 01 00 00``, then the fields in declaration order, each aligned to its own
@@ -28,11 +29,8 @@ import struct
 
 import numpy as np
 
-from .._jit import kernel
-
 #: The encapsulation header of little-endian plain CDR.
 ENCAPSULATION = b'\x00\x01\x00\x00'
-_ENCAPSULATION = np.frombuffer(ENCAPSULATION, np.uint8)     # for the kernels
 
 
 def _string(text, misalignment):
@@ -170,69 +168,44 @@ def path(stamp, frame_id, stamps, rows):
     -------
     bytes
     """
-    frame = np.frombuffer(frame_id.encode() + b'\0', np.uint8)
-    # The doubles' bytes in little-endian order, read as native doubles: the kernel
-    # copies them as they are (a no-op on a little-endian machine).
-    rows = np.ascontiguousarray(rows, dtype='<f8').view(np.float64)
-    buffer, size = _path_message(stamp[0], stamp[1], frame, stamps, rows)
-    return buffer[_BODY - 4:_BODY + size].tobytes()
+    rows = np.ascontiguousarray(rows, dtype='<f8')
+    writer = _Writer()
+    _header(writer, stamp, frame_id)
+    writer.uint32(len(rows))
+    if len(rows):
+        # The first pose starts 4-aligned and pads its doubles for where it starts; it
+        # ends 8-aligned, as every later one then does: those are records of one layout.
+        _header(writer, stamps[0], frame_id)
+        writer.put(rows[0], 8)
+        writer.put(_pose_records(frame_id, stamps[1:], rows[1:]).view(np.uint8))
+    return writer.message()
 
 
-#: Where the message body (after the encapsulation header) starts in a kernel's
-#: buffer: 8-aligned, so that its aligned fields are aligned in memory too.
-_BODY = 8
+def _header(writer, stamp, frame_id):
+    """Append a std_msgs/Header: stamp (int32 sec, two's complement; uint32 nanosec), frame_id."""
+    writer.put(struct.pack('<II', int(stamp[0]) & 0xFFFFFFFF, int(stamp[1])), 4)
+    writer.string(frame_id)
 
 
-@kernel(inline=True)
-def _align(offset, alignment):
-    """Return ``offset`` rounded up to a multiple of ``alignment``."""
-    return (offset + alignment - 1) // alignment * alignment
+def _pose_records(frame_id, stamps, rows):
+    """Return the poses after the first: each its header, the padding to 8, its 7 doubles."""
+    frame = frame_id.encode() + b'\0'
+    records = np.zeros(len(rows), _pose_record(len(frame)))     # zeros: the padding
+    records['sec'] = stamps[:, 0] & 0xFFFFFFFF
+    records['nanosec'] = stamps[:, 1]
+    records['frame_length'] = len(frame)
+    records['frame_id'] = frame
+    records['pose'] = rows
+    return records
 
 
-@kernel(inline=True)
-def _put_uint32(body, offset, value):
-    """Write ``value`` as a little-endian uint32 at ``offset`` of ``body`` (bytes)."""
-    for j in range(4):
-        body[offset + j] = np.uint8((value >> (8 * j)) & 0xFF)
+@functools.lru_cache(maxsize=16)
+def _pose_record(frame_length):
+    """Return the numpy dtype of a pose that starts 8-aligned, its frame_id ``frame_length`` bytes.
 
-
-@kernel(inline=True)     # IR-inlined: as calls, these made the pose loop 4x slower
-def _put_header(body, offset, sec, nanosec, frame):
-    """Write a std_msgs/Header (stamp, frame_id) at the 4-aligned ``offset`` of ``body``."""
-    _put_uint32(body, offset, sec & 0xFFFFFFFF)                # int32, two's complement
-    _put_uint32(body, offset + 4, nanosec)
-    _put_uint32(body, offset + 8, frame.shape[0])
-    for j in range(frame.shape[0]):
-        body[offset + 12 + j] = frame[j]
-
-
-@kernel
-def _path_message(sec, nanosec, frame, stamps, rows):
-    """Return (buffer, size): the message from ``_BODY - 4``, its body of ``size`` bytes.
-
-    The first pose starts 4-aligned and pads its doubles for where it starts;
-    every later one starts 8-aligned (a pose ends with doubles), so all the
-    poses' doubles are ``stride`` bytes apart and each later header sits the
-    same distance before them.
+    A Header (12 bytes and the frame_id's), then the doubles at the next multiple of 8.
     """
-    poses = rows.shape[0]
-    header = 12 + frame.shape[0]                        # a Header's bytes
-    count_at = _align(header, 4)                        # the pose count, after the header
-    first = count_at + 4                                # the first pose's header
-    doubles_at = _align(first + header, 8)              # the first pose's doubles
-    stride = _align(header, 8) + 56
-    size = first if poses == 0 else doubles_at + (poses - 1) * stride + 56
-    buffer = np.zeros(_BODY + _align(size, 8), np.uint8)    # zeros: the padding
-    for j in range(4):
-        buffer[_BODY - 4 + j] = _ENCAPSULATION[j]
-    body = buffer[_BODY:]
-    doubles = body.view(np.float64)         # ``rows`` holds little-endian bytes already
-    _put_header(body, 0, sec, nanosec, frame)
-    _put_uint32(body, count_at, poses)
-    for i in range(poses):
-        at = doubles_at + i * stride
-        _put_header(body, first if i == 0 else at - (stride - 56), stamps[i, 0],
-                    stamps[i, 1], frame)
-        for j in range(7):
-            doubles[at // 8 + j] = rows[i, j]
-    return buffer, size
+    doubles_at = -(-(12 + frame_length) // 8) * 8
+    return np.dtype({'names': ['sec', 'nanosec', 'frame_length', 'frame_id', 'pose'],
+                     'formats': ['<u4', '<u4', '<u4', f'S{frame_length}', ('<f8', 7)],
+                     'offsets': [0, 4, 8, 12, doubles_at], 'itemsize': doubles_at + 56})
