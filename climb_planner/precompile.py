@@ -11,13 +11,16 @@ same kinds, floats and ints; ``rk8_step`` has two, for its literal flag);
 scheme, the coarse-grid ladder, a warm start, a steep climb and an unreachable
 target: the surveys of ``landscape``), the feasibility answers (``reach``) and
 writing a tiny ~/path. With an empty cache a second process compiles the model,
-then the steps' kernels, then the marches and searches of ``landscape``, then the
-~/path writer, while this one compiles the sweep and the guesses' kernels, then
-Euler's passes (the model cached), the other passes (the steps cached), then
-Newton: each loads the other's work from the cache, and no kernel is compiled
-twice. When the cache is complete (a marker file) it only loads. The helper runs in a session
-of its own (a terminal's Ctrl-C reaches the node only) and ends when this
-process does, however it ends; ``stop_helper`` ends it at once.
+then the steps' kernels and the sweep's back-substitution, then the error
+estimate, the interpolation of the guesses, the marches and searches of
+``landscape`` and the ~/path poses' kernels, while this one compiles the sweep's
+forward step and the straight-line guess, then Euler's passes (the model
+cached), the other passes and Newton (the steps cached), then runs the solves
+(the rest cached): each loads the other's work from the cache, no kernel is
+compiled twice, and the two take about as long. When the cache is
+complete (a marker file) it only loads. The helper runs in a session of its own
+(a terminal's Ctrl-C reaches the node only) and ends when this process does,
+however it ends; ``stop_helper`` ends it at once.
 """
 
 import os
@@ -30,6 +33,7 @@ import numpy as np
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 from .numerics import accuracy, landscape, newton, reach, schemes
 from .numerics.guess import resample, straight_line_guess
+from .numerics.inputs import Problem
 from .numerics.model import PAPER_AIRCRAFT, rhs_and_jacobian
 from .numerics.newton import linearising_pass, residual_pass
 from .numerics.schemes import EULER, prolong_rk8, RK8, rk8_step, SCHEMES, STEP_SCRATCH
@@ -39,19 +43,25 @@ from .ros import cdr, poses
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the model's kernels, the steps', then the landscape's,
-#: are in the cache.
+#: Printed by the helper process when the model's kernels, the steps' (and the
+#: back-substitution), the rest but ~/path's, then ~/path's, are in the cache.
 _MODEL_DONE = 'model compiled'
 _STEPS_DONE = 'steps compiled'
 _LANDSCAPE_DONE = 'landscape compiled'
+_PATH_DONE = 'path compiled'
 #: Whether this process has run ``precompile`` to the end.
 _done = False
 
 
-def _compile_sweep():
-    """Compile the sweep: its forward step (the passes call it) and its back-substitution."""
+def _compile_forward_step():
+    """Compile the sweep's forward step (the passes call it)."""
     coefficients = np.zeros((2, 4))
     forward_step(0, np.zeros((4, 4)), np.zeros(4), 0.0, 0.0, 0.0, coefficients, coefficients)
+
+
+def _compile_back_substitution():
+    """Compile the sweep's back-substitution (Newton calls it)."""
+    coefficients = np.zeros((2, 4))
     back_substitute(coefficients, coefficients, 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
                     np.empty(4))
 
@@ -102,6 +112,15 @@ def _compile_passes():
         compiled(EULER, *_pass_arguments())
 
 
+def _compile_newton():
+    """Compile Newton's kernel on a straight-line guess: it needs the passes and the sweep only."""
+    problem = Problem(target=35000.0, speed=960.0, horizon=40.0, altitude=0.0, x0=0.0,
+                      scheme=SCHEMES['euler'], constants=PAPER_AIRCRAFT.kernel_constants(),
+                      tolerance=1e-10, residual_tolerance=1e-10, max_iterations=2)
+    newton.run_newton(problem, straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4),
+                      np.zeros(1))
+
+
 def _solve_reachable():
     """Run tiny solves down every path of a reachable target: ladder, Newton, warm start, steep."""
     for scheme in SCHEMES:
@@ -142,29 +161,31 @@ def _answer_reach():
     reach.envelope([500.0, 900.0], [20.0, 40.0], altitudes=[20000.0])
 
 
-def _compile_guesses():
-    """Compile the kernels of the guesses and the error estimate (``guess``, ``accuracy``).
+def _compile_estimate():
+    """Compile the error estimate and the interpolation of the guesses, every scheme's points.
 
-    (``rk8``'s guess, ``prolong_rk8``, is a march: see ``_compile_landscape``.)
+    On a plan of ones (the straight-line guess is this process's to compile).
+    ``rk8``'s guess, ``prolong_rk8``, is a march: see ``_compile_landscape``.
     """
-    u = straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 8)
+    u = np.ones((4, 9))
+    accuracy.error_estimate(u, (4, np.ascontiguousarray(u[:, ::2])), SCHEMES['euler'], 0.0)
     for points in sorted({scheme.guess_points for scheme in SCHEMES.values()}):
-        coarse = resample(u, 4, points)
+        resample(u, 4, points)
         resample((u[0], u[1], u[2], u[3]), 4, points)           # a warm start's rows
-    euler = SCHEMES['euler']
-    accuracy.error_estimate(u, (4, coarse), euler, 0.0)         # at the plan's own samples
-    accuracy.error_estimate(u, (3, resample(u, 3)), euler, 0.0)  # interpolated
 
 
 def _helper():
-    """Body of the helper process: the model, the steps, the landscape's kernels, then ~/path."""
+    """Body of the helper process (module docstring)."""
     _compile_model()
     print(_MODEL_DONE, flush=True)
     _compile_steps()
+    _compile_back_substitution()
     print(_STEPS_DONE, flush=True)
+    _compile_estimate()
     _compile_landscape()
     print(_LANDSCAPE_DONE, flush=True)
     _build_path()
+    print(_PATH_DONE, flush=True)
 
 
 #: The helper process while one runs (``stop_helper`` ends it).
@@ -234,22 +255,25 @@ def precompile():
     if marker is not None and not os.path.exists(marker) and (os.cpu_count() or 1) > 1:
         helper = _start_helper()
     try:
-        _compile_sweep()
-        _compile_guesses()
+        _compile_forward_step()
+        _pass_arguments()               # compiles the straight-line guess
         if helper is not None:
             helper.stdout.readline()    # the model is cached (or the helper died)
         _compile_euler_passes()         # loads the model
         if helper is not None:
             helper.stdout.readline()    # the steps are cached (or the helper died)
         _compile_passes()               # loads the steps
+        _compile_back_substitution()    # loads it
+        _compile_newton()
         if helper is not None:
-            helper.stdout.readline()    # the landscape is cached (or the helper died)
-        _solve_reachable()              # compiles Newton; loads the landscape
+            helper.stdout.readline()    # the rest is cached (or the helper died)
+        _compile_estimate()             # loads it
+        _solve_reachable()
         _solve_unreachable()
         _answer_reach()
         if helper is not None:
-            helper.wait()               # ~/path is cached (or the helper died)
-        _build_path()                   # loaded: the helper wrote it
+            helper.stdout.readline()    # ~/path is cached (or the helper died)
+        _build_path()                   # loads it
     finally:
         stop_helper()
     if marker is not None:
