@@ -12,13 +12,13 @@ scheme, the coarse-grid ladder, a warm start, a steep climb and an unreachable
 target: the surveys of ``landscape``), the feasibility answers (``reach``) and
 writing a tiny ~/path. With an empty cache a second process compiles the model,
 then the steps' kernels and the sweep's back-substitution, then the error
-estimate, the interpolation of the guesses, the marches and searches of
-``landscape`` and the ~/path poses' kernels, while this one compiles the sweep's
-forward step and the straight-line guess, then Euler's passes (the model
-cached), the other passes and Newton (the steps cached), then runs the solves
-(the rest cached): each loads the other's work from the cache, no kernel is
-compiled twice, and the two take about as long. When the cache is
-complete (a marker file) it only loads. The helper runs in a session of its own
+estimate, the interpolation of the guesses and the marches and searches of
+``landscape``, while this one compiles the sweep's forward step, the
+straight-line guess and the ~/path poses' kernels, then Euler's passes (the
+model cached), the other passes and Newton (the steps cached), then runs the
+solves (the rest cached): each loads the other's work from the cache, no kernel
+is compiled twice, and the two take about as long. When the cache is complete
+(a marker file) it only loads. The helper runs in a session of its own
 (a terminal's Ctrl-C reaches the node only) and ends when this process does,
 however it ends; ``stop_helper`` ends it at once.
 """
@@ -44,11 +44,10 @@ from .ros import cdr, poses
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
 #: Printed by the helper process when the model's kernels, the steps' (and the
-#: back-substitution), the rest but ~/path's, then ~/path's, are in the cache.
+#: back-substitution), then the rest, are in the cache.
 _MODEL_DONE = 'model compiled'
 _STEPS_DONE = 'steps compiled'
 _LANDSCAPE_DONE = 'landscape compiled'
-_PATH_DONE = 'path compiled'
 #: Whether this process has run ``precompile`` to the end.
 _done = False
 
@@ -184,8 +183,6 @@ def _helper():
     _compile_estimate()
     _compile_landscape()
     print(_LANDSCAPE_DONE, flush=True)
-    _build_path()
-    print(_PATH_DONE, flush=True)
 
 
 #: The helper process while one runs (``stop_helper`` ends it).
@@ -257,6 +254,7 @@ def precompile():
     try:
         _compile_forward_step()
         _pass_arguments()               # compiles the straight-line guess
+        _build_path()                   # while the helper starts
         if helper is not None:
             helper.stdout.readline()    # the model is cached (or the helper died)
         _compile_euler_passes()         # loads the model
@@ -271,9 +269,6 @@ def precompile():
         _solve_reachable()
         _solve_unreachable()
         _answer_reach()
-        if helper is not None:
-            helper.stdout.readline()    # ~/path is cached (or the helper died)
-        _build_path()                   # loads it
     finally:
         stop_helper()
     if marker is not None:
