@@ -73,7 +73,8 @@ def bvp_paper_case():
 
 def kernel_floor(plan, repeat):
     """Median time [s] of the passes over the plan's grid no solve can avoid (see module doc)."""
-    from climb_planner.numerics.newton import linearising_pass, residual_pass
+    from climb_planner.numerics.newton import LINEARISING_PASSES, RESIDUAL_PASSES
+    from climb_planner.numerics.schemes import EULER
     from climb_planner.numerics.sweep import back_substitute
     u = np.array([plan.h, plan.gamma, plan.V, plan.x])
     nodes = plan.nodes
@@ -81,14 +82,16 @@ def kernel_floor(plan, repeat):
     m, z, scratch = np.empty((nodes + 1, 4)), np.empty((nodes + 1, 4)), np.empty_like(u)
     per_state = [np.empty(4) for _ in range(3)]
 
+    linearising, residual_only = LINEARISING_PASSES[EULER], RESIDUAL_PASSES[EULER]
+
     def linearise():
-        linearising_pass(0, u, 40.0 / nodes, constants, 0.0, 960.0, 0.0, m, z, *per_state[:2])
+        linearising(u, 40.0 / nodes, constants, 0.0, 960.0, 0.0, m, z, *per_state[:2])
 
     def back():
         back_substitute(m, z, 0.0, 960.0, 0.0, 35000.0, scratch, per_state[2])
 
     def residual():
-        residual_pass(0, u, 40.0 / nodes, constants, 0.0, 960.0, 0.0, m, z, *per_state[:2])
+        residual_only(u, 40.0 / nodes, constants, 0.0, 960.0, 0.0, m, z, *per_state[:2])
     linearise()
     return sum(median_time(step, repeat) for step in (linearise, back, residual))
 

@@ -35,8 +35,7 @@ from .numerics import accuracy, landscape, newton, reach, schemes
 from .numerics.guess import resample, straight_line_guess
 from .numerics.inputs import Problem
 from .numerics.model import PAPER_AIRCRAFT, rhs_and_jacobian
-from .numerics.newton import linearising_pass, residual_pass
-from .numerics.schemes import EULER, prolong_rk8, RK8, rk8_step, SCHEMES, STEP_SCRATCH
+from .numerics.schemes import EULER, prolong_rk8, RK4, RK8, rk8_step, SCHEMES, STEP_SCRATCH
 from .numerics.solver import solve_climb
 from .numerics.sweep import back_substitute, forward_step
 from .ros import cdr, poses
@@ -101,14 +100,15 @@ def _pass_arguments():
 
 def _compile_euler_passes():
     """Compile Euler's two passes: they need the model's kernels only, not the other steps'."""
-    for compiled in (newton._linearise_euler, newton._residual_euler):
-        compiled(*_pass_arguments())
+    for passes in (newton.LINEARISING_PASSES, newton.RESIDUAL_PASSES):
+        passes[EULER](*_pass_arguments())
 
 
 def _compile_passes():
-    """Compile Newton's two passes, linearising and residual-only, of every scheme."""
-    for compiled in (linearising_pass, residual_pass):
-        compiled(EULER, *_pass_arguments())
+    """Compile Newton's two passes, linearising and residual-only, of the other schemes."""
+    for code in (RK4, RK8):
+        for passes in (newton.LINEARISING_PASSES, newton.RESIDUAL_PASSES):
+            passes[code](*_pass_arguments())
 
 
 def _compile_newton():

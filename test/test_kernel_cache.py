@@ -77,8 +77,8 @@ def test_every_request_finds_its_kernels_compiled():
     assert result['after'] == result['before']
     compiled = {name for name, count in result['before'].items() if count}
     assert {'climb_planner.' + name for name in (
-        'numerics.newton._newton', 'numerics.newton.linearising_pass',
-        'numerics.newton.residual_pass', 'numerics.landscape._run',
+        'numerics.newton._newton', 'numerics.newton._linearise_rk8',
+        'numerics.newton._residual_rk8', 'numerics.landscape._run',
         'numerics.schemes.prolong_rk8',
         'numerics.sweep.back_substitute', 'ros.poses._fill_poses')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache),
@@ -182,10 +182,10 @@ def test_a_long_kernel_lets_other_python_threads_run():
     from climb_planner.numerics import newton
     from climb_planner.numerics.guess import straight_line_guess
     nodes = 1_000_000
-    args = (EULER, straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes), 40.0 / nodes,
+    args = (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes), 40.0 / nodes,
             PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, np.empty((nodes + 1, 4)),
             np.empty((nodes + 1, 4)), np.empty(4), np.empty(4))
-    ours = newton.linearising_pass
+    ours = newton.LINEARISING_PASSES[EULER]
     holding = numba.njit(nogil=False, error_model='numpy')(ours.py_func)
     holding(*args)                              # compiled before it is timed
     interval = sys.getswitchinterval()

@@ -182,7 +182,10 @@ def _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
                  size, False)
 
 
-@kernel
+# The choice of a scheme's pass inside Newton's kernel: IR-inlined there, as kernels of their
+# own they would each be compiled with every scheme's passes linked in once more (~0.5 s of a
+# cold start). Outside the kernels: LINEARISING_PASSES[code] and RESIDUAL_PASSES[code].
+@kernel(inline=True)
 def linearising_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
     """``_loop``, linearising, for the scheme with kernel ``code``."""
     if code == EULER:
@@ -192,7 +195,7 @@ def linearising_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
     return _linearise_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
 
 
-@kernel
+@kernel(inline=True)
 def residual_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
     """``_loop``, residual only, for the scheme with kernel ``code``."""
     if code == EULER:
@@ -200,6 +203,11 @@ def residual_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
     if code == RK4:
         return _residual_rk4(u, d, constants, h0, v0, x0, m, z, residual, size)
     return _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size)
+
+
+#: The passes by scheme kernel code (``schemes.Scheme.code``), for callers outside the kernels.
+LINEARISING_PASSES = (_linearise_euler, _linearise_rk4, _linearise_rk8)
+RESIDUAL_PASSES = (_residual_euler, _residual_rk4, _residual_rk8)
 
 
 class _State(NamedTuple):
@@ -388,7 +396,7 @@ def run_newton(problem, u, quadratic_constant):
 def relative_residual(problem, u):
     """Return the relative residual of u (module docstring); inf when u is not valid."""
     unused = np.empty((1, 4))       # m, z: a residual pass does not touch them
-    code, _, residual = residual_pass(
-        problem.scheme.code, u, problem.horizon / (u.shape[1] - 1), problem.constants,
+    code, _, residual = RESIDUAL_PASSES[problem.scheme.code](
+        u, problem.horizon / (u.shape[1] - 1), problem.constants,
         problem.altitude, problem.speed, problem.x0, unused, unused, np.empty(4), np.empty(4))
     return residual if code == _OK else math.inf
