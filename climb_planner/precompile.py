@@ -11,16 +11,16 @@ same kinds, floats and ints; ``rk8_step`` has two, for its literal flag);
 scheme, the coarse-grid ladder, a warm start, a steep climb and an unreachable
 target: the surveys of ``landscape``), the feasibility answers (``reach``) and
 writing a tiny ~/path. With an empty cache a second process compiles the model,
-then the steps' kernels and the sweep's back-substitution, then the error
-estimate, the interpolation of the guesses and the marches and searches of
-``landscape``, while this one compiles the sweep's forward step, the
-straight-line guess and the ~/path poses' kernels, then Euler's passes (the
-model cached), the other passes and Newton (the steps cached), then runs the
-solves (the rest cached): each loads the other's work from the cache, no kernel
-is compiled twice, and the two take about as long. When the cache is complete
-(a marker file) it only loads. The helper runs in a session of its own
-(a terminal's Ctrl-C reaches the node only) and ends when this process does,
-however it ends; ``stop_helper`` ends it at once.
+then the steps' kernels, then the error estimate, the interpolation of the
+guesses and the marches and searches of ``landscape``, while this one compiles
+the sweep's forward step, the straight-line guess and the ~/path poses' kernels,
+then Euler's passes (the model cached), the other passes (the steps cached), the
+back-substitution and Newton, then runs the solves (the rest cached): each loads
+the other's work from the cache, no kernel is compiled twice, and the two take
+about as long. When the cache is complete (a marker file) it only loads. The
+helper runs in a session of its own (a terminal's Ctrl-C reaches the node only)
+and ends when this process does, however it ends; ``stop_helper`` ends it at
+once.
 """
 
 import os
@@ -42,8 +42,8 @@ from .ros import cdr, poses
 
 #: Written in the cache folder once every kernel is in it.
 COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the model's kernels, the steps' (and the
-#: back-substitution), then the rest, are in the cache.
+#: Printed by the helper process when the model's kernels, the steps', then the
+#: rest, are in the cache.
 _MODEL_DONE = 'model compiled'
 _STEPS_DONE = 'steps compiled'
 _LANDSCAPE_DONE = 'landscape compiled'
@@ -178,7 +178,6 @@ def _helper():
     _compile_model()
     print(_MODEL_DONE, flush=True)
     _compile_steps()
-    _compile_back_substitution()
     print(_STEPS_DONE, flush=True)
     _compile_estimate()
     _compile_landscape()
@@ -261,7 +260,7 @@ def precompile():
         if helper is not None:
             helper.stdout.readline()    # the steps are cached (or the helper died)
         _compile_passes()               # loads the steps
-        _compile_back_substitution()    # loads it
+        _compile_back_substitution()
         _compile_newton()
         if helper is not None:
             helper.stdout.readline()    # the rest is cached (or the helper died)
