@@ -163,8 +163,9 @@ def _answer_reach():
 def _compile_estimate():
     """Compile the error estimate and the interpolation of the guesses, every scheme's points.
 
-    On a plan of ones (the straight-line guess is this process's to compile).
-    ``rk8``'s guess, ``prolong_rk8``, is a march: see ``_compile_landscape``.
+    On a plan of ones: the straight-line guess's kernel is the node process's to
+    compile, and this runs in the helper. ``rk8``'s guess, ``prolong_rk8``, is a
+    march: see ``_compile_landscape``.
     """
     u = np.ones((4, 9))
     accuracy.error_estimate(u, (4, np.ascontiguousarray(u[:, ::2])), SCHEMES['euler'], 0.0)
