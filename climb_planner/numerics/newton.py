@@ -182,9 +182,7 @@ def _residual_rk8(u, d, constants, h0, v0, x0, m, z, residual, size):
                  size, False)
 
 
-# The choice of a scheme's pass inside Newton's kernel: IR-inlined there, as kernels of their
-# own they would each be compiled with every scheme's passes linked in once more (~0.5 s of a
-# cold start). Outside the kernels: LINEARISING_PASSES[code] and RESIDUAL_PASSES[code].
+# IR-inlined into Newton's kernel: as kernels, each would compile every scheme's passes again.
 @kernel(inline=True)
 def linearising_pass(code, u, d, constants, h0, v0, x0, m, z, residual, size):
     """``_loop``, linearising, for the scheme with kernel ``code``."""
