@@ -21,7 +21,8 @@ import time
 from climb_planner import solve_climb
 from climb_planner.ros import messages
 import pytest
-from rosnode import node_command, PAPER, PlannerProcess, running_planner, tool_command
+from rosnode import lifecycle_command, node_command, PAPER, PlannerProcess, running_planner
+from rosnode import tool_command
 
 #: Waits for the node's 'ready' line (or its death), as a script would.
 SCRIPT = """
@@ -47,7 +48,6 @@ MODES = {
     'plan then sigint': (4, PLAN + '\nkill -INT $pid'),
     'sigterm': (3, 'kill -TERM $pid'),
     'plan then sigterm': (3, PLAN + '\nkill -TERM $pid'),
-    'two sigints': (3, 'kill -INT $pid; kill -INT $pid'),
     # A handler interrupted by the next signal must not deadlock (one did, in Event.set).
     'a volley of signals': (3, 'for i in 1 2 3 4 5 6 7 8 9 10; do kill -INT $pid; '
                                'kill -TERM $pid; done 2> /dev/null'),
@@ -92,6 +92,34 @@ def test_foreground_node_stops_cleanly(ros, number):
     finally:
         process.stop()
     assert status == 0 and 'Traceback' not in out + err, err
+
+
+#: (executable, the second signal, the gap [s] between the two): a second signal during the
+#: stop, at real gaps (back to back, two signals merge into one).
+SECOND_SIGNALS = [('node', signal.SIGINT, 0.05), ('node', signal.SIGTERM, 0.2),
+                  ('node', signal.SIGINT, 0.5), ('lifecycle', signal.SIGTERM, 0.05),
+                  ('lifecycle', signal.SIGINT, 0.2)]
+
+
+@pytest.mark.parametrize('program, number, gap', SECOND_SIGNALS)
+def test_a_second_signal_during_the_stop_changes_nothing(program, number, gap):
+    """SIGINT, then SIGINT or SIGTERM ``gap`` s later: exit 0, no traceback, either executable.
+
+    The first signal goes once the node has said it is up; the gap counts from
+    the node's ``stopping`` line, the second signal's moment then falls in the
+    stop's teardown or after the exit, as the machine goes: both must end with 0.
+    """
+    managed = program == 'lifecycle'
+    process = PlannerProcess(program=lifecycle_command() if managed else None)
+    try:
+        assert process.wait_for_output('unconfigured' if managed else 'ready'), process.output()
+        process.process.send_signal(signal.SIGINT)
+        assert process.wait_for_output('stopping'), process.output()
+        time.sleep(gap)
+        status, out, err = process.signal(number)
+    finally:
+        process.stop()
+    assert status == 0 and not any(fault in out + err for fault in FAULTS), (status, err)
 
 
 #: Cold starts stopped at a random moment each, SIGINT and SIGTERM alternating.

@@ -7,8 +7,6 @@ by a non-interactive shell, which starts it with SIGINT ignored. The process's
 malloc settings come next, before any import starts a thread (``memory``).
 """
 
-import sys
-
 from .signals import StopSignals
 from ..memory import keep_freed_memory
 
@@ -22,18 +20,22 @@ def _signals():
 
 
 def node():
-    """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop."""
+    """Console script ``climb_planner_node``: run the planner; exit status 0 after a stop.
+
+    The process ends here (``StopSignals.exit``): no signal that comes during
+    the stop, however late, changes its exit status.
+    """
     signals = _signals()
     from .run import main           # rclpy, numpy, numba: a stop now ends the process at once
-    return main(signals=signals)
+    signals.exit(main(signals=signals))
 
 
 def lifecycle_node():
     """Console script ``climb_planner_lifecycle_node``: the managed planner (``managed``)."""
     signals = _signals()
     from .managed import main       # as ``node``
-    return main(signals=signals)
+    signals.exit(main(signals=signals))
 
 
 if __name__ == '__main__':
-    sys.exit(node())
+    node()

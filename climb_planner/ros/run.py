@@ -6,7 +6,6 @@ lifecycle do so (``managed``), then ``serve`` spins it until SIGINT or SIGTERM
 (``signals``) and stops it in order.
 """
 
-import os
 import sys
 import threading
 import traceback
@@ -21,7 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from .node import ClimbPlannerNode, STOP_TIMEOUT
 from .node_parameters import StartupError
-from .signals import StopSignals
+from .signals import exit_now, StopSignals
 from .. import precompile
 from ..memory import keep_freed_memory
 
@@ -39,7 +38,8 @@ def serve(node, stop):
     until told to stop: a guard condition of the node wakes it for that. (No
     ``spin_until_future_complete``: in rclpy 7.1 it adds a done-callback to its
     future at every wake, and a node spinning for months would grow without
-    bound.) The calling thread only waits on ``stop``. Stopping: no new
+    bound.) The calling thread only waits on ``stop``. Stopping (the line
+    ``stopping``, logged at INFO when it begins): no new
     callbacks are dispatched, the callbacks of the node still running (a plan)
     get up to STOP_TIMEOUT s to finish, then the executor is shut down. The
     caller destroys the node afterwards: never while an executor thread may
@@ -70,6 +70,7 @@ def serve(node, stop):
     spinner.start()
     try:
         stop.wait()
+        node.get_logger().info('stopping')
     finally:
         spinning = False
         wake.trigger()
@@ -94,8 +95,7 @@ def _abandon_start(node):
         precompile.stop_helper()
         node.destroy_node()
         rclpy.try_shutdown()
-        sys.stderr.flush()
-        os._exit(0)
+        exit_now()
     return abandon
 
 
@@ -149,9 +149,7 @@ def main(args=None, signals=None, make=None):
     if not idle:
         # A worker thread is still solving; its result has nowhere to go, and
         # waiting for it would hold up the exit.
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(status)
+        exit_now(status)
     return status
 
 

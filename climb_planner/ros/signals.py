@@ -4,6 +4,8 @@ Light on purpose (the standard library only): the console scripts (``entry``)
 install these handlers before rclpy, numpy and numba are imported.
 """
 
+import atexit
+import ctypes
 import os
 import signal
 import sys
@@ -14,10 +16,20 @@ def _ignore(number, frame):
     """Python-level handler that does nothing: the signal's work is done by ``StopSignals``."""
 
 
-def exit_now():
-    """End the process at once with status 0 (a start with nothing to clean up yet)."""
-    sys.stderr.flush()
-    os._exit(0)
+def flush_streams():
+    """Flush Python's stdout and stderr, then C's streams (rcutils logs through C's stdio)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a reader that went away, a closed stream
+            pass
+    ctypes.CDLL(None).fflush(None)
+
+
+def exit_now(status=0):
+    """End the process at once with ``status`` (default 0), its output flushed first."""
+    flush_streams()
+    os._exit(status)
 
 
 class StopSignals:
@@ -40,6 +52,8 @@ class StopSignals:
     needs cleaning up, and while the kernels compile, ``abandon`` ends the
     process at once from the watching thread; otherwise the stop is only
     recorded and ``wait`` returns, for the main thread to stop in order.
+    ``exit`` ends the process once the node is stopped, with no moment left in
+    which a signal has its default action.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -91,3 +105,17 @@ class StopSignals:
     def wait(self):
         """Block until ``set`` was called."""
         self._stopped.wait()
+
+    def exit(self, status):  # noqa: A003 (what it does: sys.exit's name)
+        """End the process with ``status`` after its node has stopped (the main thread only).
+
+        Python's own exit would tear the interpreter down first (a few tenths of
+        a second with rclpy and numba loaded) and, early in that, give SIGINT
+        and SIGTERM their default action back: a second signal then kills the
+        process. So both signals are ignored from here on, the ``atexit``
+        functions run, the output is flushed and the process ends at once.
+        """
+        for number in self.SIGNALS:
+            signal.signal(number, signal.SIG_IGN)
+        atexit._run_exitfuncs()
+        exit_now(status)
