@@ -189,9 +189,12 @@ def summary(solution):
                     solution.state(-1) if converged else None)
 
 
-def failure_summary(error):
-    """Return the summary of a plan the node answered as failed (``client.CallError``)."""
-    return _summary(False, error.status, error.message, error.fields)
+def failure_summary(failed):
+    """Return the summary of a plan the node answered as failed (``answers.FailedPlan``)."""
+    values = {name: getattr(failed, name) for name in (
+        'highest_reachable', 'iterations', 'residual', 'update', 'error_estimate',
+        'solve_time_s', 'nodes', 'scheme', 'climb', 'horizon')}
+    return _summary(False, failed.status.value, failed.message, values)
 
 
 def describe(summary_):
@@ -287,12 +290,12 @@ def _call(args):
     inputs = problem_arguments(args)
     try:
         solution = call_planner(inputs, node=args.node, timeout=args.timeout)
+    except ValueError as error:
+        raise UsageError(str(error)) from None          # as ``solve`` says it
     except CallError as error:
-        if error.kind == 'invalid':
-            raise UsageError(error.message) from None     # as ``solve`` says it
-        if error.kind == 'unavailable':
-            raise EnvironmentProblem(str(error)) from None
-        return report(failure_summary(error), None, args)
+        raise EnvironmentProblem(str(error)) from None
+    if not solution.converged:
+        return report(failure_summary(solution), None, args)
     return report(summary(solution), solution, args)
 
 

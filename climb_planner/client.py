@@ -2,13 +2,17 @@
 
 import collections
 import os
+import sys
 import threading
 import time
 from typing import Optional, Sequence
 
+from lifecycle_msgs.srv import GetState
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
+from rclpy import executors
+from rclpy.callback_groups import CallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -17,38 +21,13 @@ from std_msgs.msg import Float64MultiArray
 
 from .numerics.result import ClimbSolution
 from .ros import messages
+from .ros.answers import CallError, failed_plan, refusal
 from .ros.feasibility import envelope_arrays, parse_reach
 from .ros.node import LATCHED, REQUESTS
 
 
-class CallError(RuntimeError):
-    """The call did not produce a plan; ``kind`` says why.
-
-    ``'invalid'``: the node refused the request (``message`` names the field and
-    the rule); ``'failed'``: it planned, and the plan did not converge
-    (``status`` and ``message`` are the solver's, e.g. 'unreachable', and
-    ``fields`` the plan's ``messages.FAILURE_FIELDS``); ``'unavailable'``: no
-    node, no answer in time, or an internal error of the node.
-    """
-
-    _INVALID = 'invalid request: '
-
-    def __init__(self, reason, kind='unavailable'):
-        super().__init__(reason)
-        self.kind = kind
-        self.status, self.message, self.fields = None, reason, {}
-        failed = messages.parse_failure(reason)
-        if failed:
-            self.status, self.message, self.fields = failed
-        elif reason.startswith(self._INVALID):
-            self.message = reason[len(self._INVALID):]
-
-    @classmethod
-    def refused(cls, reason):
-        """Return the CallError of a ~/plan answer with ``successful`` false."""
-        if reason.startswith(cls._INVALID):
-            return cls(reason, 'invalid')
-        return cls(reason, 'failed' if messages.parse_failure(reason) else 'unavailable')
+class BlockingCallError(RuntimeError):
+    """A blocking call made where nothing can deliver its answer (``PlannerClient``)."""
 
 
 def plan_request(inputs):
@@ -102,12 +81,22 @@ class PlannerClient:
     calls ``rclpy.init`` or ``rclpy.shutdown``. ``plan_async`` returns an
     rclpy Future that completes with the ClimbSolution once the answer *and*
     the plan's own ``~/trajectory`` (the one whose ``plan=<number>``
-    dimension is the number the answer reports) have arrived, or with a
-    CallError. ``plan``, ``reach`` and ``envelope`` block: when the node is in
-    an executor (spinning in another thread), they wait for it; when it is in
+    dimension is the number the answer reports) have arrived. A plan that
+    does not converge is a ClimbSolution too (``answers.FailedPlan``:
+    ``converged`` False, the solve's status, message and numbers, no arrays);
+    an invalid request is a ValueError naming the field and its rule, no
+    planner or no answer in time a CallError.
+
+    ``plan``, ``reach`` and ``envelope`` block: when the node is in an
+    executor, they wait for it to run the client's callbacks; when it is in
     none, they spin it themselves, in an executor of their own, until done.
-    From a callback of a single-threaded executor, use ``plan_async``: a
-    blocking call there waits for callbacks that cannot run.
+    From inside a callback of the app's node they work when another thread
+    of the executor can run the client's callbacks: a MultiThreadedExecutor,
+    with the client's entities in a group that is not the caller's (the
+    default: a ReentrantCallbackGroup of the client's own). Where nothing can
+    run them (a SingleThreadedExecutor, which is busy running the caller; or
+    the caller's own mutually exclusive group), a blocking call raises
+    BlockingCallError at once: use ``plan_async`` there.
 
     Parameters
     ----------
@@ -115,18 +104,26 @@ class PlannerClient:
         The application's node; its clients and subscriptions are created on it.
     planner : str
         Fully qualified name of the planner node.
+    callback_group : rclpy.callback_groups.CallbackGroup, optional
+        The group of the client's clients and subscriptions (default: a
+        ReentrantCallbackGroup of its own).
     """
 
     #: Trajectories kept, while plans of this client are in flight, until their answer
     #: arrives (a trajectory is published first); none are kept otherwise.
     KEPT = 4
 
-    def __init__(self, node: Node, planner: str = '/climb_planner'):
+    def __init__(self, node: Node, planner: str = '/climb_planner',
+                 callback_group: Optional[CallbackGroup] = None):
         self.node = node
         self.planner = planner
+        group = ReentrantCallbackGroup() if callback_group is None else callback_group
+        self.callback_group = group
         self._clients = {name: node.create_client(SetParametersAtomically, f'{planner}/{name}',
-                                                  qos_profile=REQUESTS)
+                                                  qos_profile=REQUESTS, callback_group=group)
                          for name in ('plan', 'reach', 'envelope')}
+        self._lifecycle = node.create_client(GetState, f'{planner}/get_state',
+                                             callback_group=group)
         self._lock = threading.Lock()
         self._received = collections.OrderedDict()     # plan number -> trajectory bytes
         self._waiting = {}                              # plan number -> (reason, Future)
@@ -139,13 +136,13 @@ class PlannerClient:
                           reliability=LATCHED.reliability, durability=LATCHED.durability)
         self._subscriptions = [
             node.create_subscription(Float64MultiArray, f'{planner}/trajectory',
-                                     self._trajectory, deep, raw=True),
+                                     self._trajectory, deep, raw=True, callback_group=group),
             node.create_subscription(Float64MultiArray, f'{planner}/envelope',
-                                     self._map, deep)]
+                                     self._map, deep, callback_group=group)]
 
     def destroy(self) -> None:
         """Destroy the clients and subscriptions this client made on the node."""
-        for client in self._clients.values():
+        for client in (*self._clients.values(), self._lifecycle):
             self.node.destroy_client(client)
         for subscription in self._subscriptions:
             self.node.destroy_subscription(subscription)
@@ -157,7 +154,7 @@ class PlannerClient:
     def plan_async(self, target_altitude: Optional[float] = None,
                    initial_speed: Optional[float] = None, horizon: Optional[float] = None,
                    **fields) -> Future:
-        """Request a plan; return a Future of its ClimbSolution (or a CallError).
+        """Request a plan; return a Future of its ClimbSolution (converged or not).
 
         target_altitude [ft], initial_speed [ft/s], horizon [s]; ``fields`` are
         the other request fields (``messages.REQUEST_FIELDS``: initial_altitude
@@ -165,6 +162,8 @@ class PlannerClient:
         sent (the planner refuses a request without a required one, naming
         it). Call ``wait_for_planner`` once first: a request sent before the
         planner has matched this client's response reader can go unanswered.
+        The Future holds a ValueError for an invalid request, a CallError for a
+        planner that does not serve now.
         """
         given = {'target_altitude': target_altitude, 'initial_speed': initial_speed,
                  'horizon': horizon}
@@ -180,10 +179,12 @@ class PlannerClient:
     def plan(self, target_altitude: Optional[float] = None,
              initial_speed: Optional[float] = None, horizon: Optional[float] = None, *,
              timeout: float = 30.0, **fields) -> ClimbSolution:
-        """Request a plan and wait for it; return the ClimbSolution or raise CallError.
+        """Request a plan and wait for it; return its ClimbSolution, converged or not.
 
         ``timeout`` [s] bounds the wait for the service, the answer and the
-        trajectory together.
+        trajectory together. Raises ValueError for an invalid request (the
+        field and its rule), CallError for no planner or no answer in time,
+        BlockingCallError where the wait cannot end (class docstring).
         """
         deadline = time.monotonic() + timeout
         self._require('plan', timeout)
@@ -246,6 +247,7 @@ class PlannerClient:
     def _answered(self, answer, result):
         """Complete ``result`` with the plan, now or when its trajectory comes; or fail it."""
         number = int(messages.parse_reason(answer.reason)['plan']) if answer.successful else None
+        failed = None if answer.successful else failed_plan(answer.reason)
         with self._lock:
             message = None if number is None else self._received.pop(number, None)
             if number is not None and message is None:
@@ -255,24 +257,43 @@ class PlannerClient:
             self._in_flight -= 1
             if not self._in_flight:
                 self._received.clear()
-        if number is None:
-            result.set_exception(CallError.refused(answer.reason))
+        if failed is not None:
+            result.set_result(failed)
+        elif number is None:
+            result.set_exception(refusal(answer.reason))
         elif message is not None:
             result.set_result(messages.solution_from_messages(answer.reason, message))
 
     def _question(self, name, inputs, timeout):
-        """Call ~/<name> with ``inputs`` and wait; return the reason or raise CallError."""
+        """Call ~/<name> with ``inputs`` and wait; return the reason, or raise (``refusal``)."""
         deadline = time.monotonic() + timeout
         self._require(name, timeout)
         future = self._clients[name].call_async(plan_request(inputs))
         answer = self._outcome(future, deadline - time.monotonic(), name).result
         if not answer.successful:
-            raise CallError.refused(answer.reason)
+            raise refusal(answer.reason)
         return answer.reason
 
     def _require(self, name, timeout):
         if not self._wait_answering(name, timeout):
-            raise CallError(f'service {self.planner}/{name} not available after {timeout:g} s')
+            raise CallError(f'service {self.planner}/{name} not available after {timeout:g} s'
+                            + self._lifecycle_state())
+
+    def _lifecycle_state(self):
+        """Return '; <planner> is a managed node in state ...' when its get_state answers, or ''.
+
+        (A managed planner creates its services in ``configure``.)
+        """
+        if not self._spin(self._lifecycle.service_is_ready, 1.0):
+            return ''
+        future = self._lifecycle.call_async(GetState.Request())
+        if not self._spin(future.done, 1.0):
+            future.cancel()
+            return ''
+        state = future.result().current_state.label
+        return (f'; {self.planner} is a managed (lifecycle) node in state {state}: it plans '
+                f'in the active state only (ros2 lifecycle set {self.planner} configure, '
+                'then activate)')
 
     def _wait_answering(self, name, timeout):
         """Probe ~/<name> with empty requests until one is answered (``wait_until_answering``)."""
@@ -296,14 +317,47 @@ class PlannerClient:
             raise CallError(f'no answer from {self.planner}/{name} in time')
         return future.result()
 
+    def _cannot_wait(self, executor):
+        """Return why nothing can run this client's callbacks while this thread waits, or ''.
+
+        Read from the calling thread's stack: a frame of rclpy's executors
+        tells which executor runs the caller, and which entity's callback
+        group. Called from the thread that spins ``executor`` itself (a
+        SingleThreadedExecutor's callback, or the caller of its ``spin_once``),
+        or from a callback of this client's group when that group runs one
+        callback at a time, the wait could only end at its timeout.
+        """
+        frame = sys._getframe(1)
+        while frame is not None:
+            if frame.f_code.co_filename == executors.__file__:
+                name, local = frame.f_code.co_name, frame.f_locals
+                if name == '_spin_once_impl' and local.get('self') is executor:
+                    return (f'a callback its {type(executor).__name__} runs in the thread it '
+                            'spins in, which is busy with the caller')
+                if (name == 'handler' and getattr(local.get('entity'), 'callback_group', None)
+                        is self.callback_group
+                        and not isinstance(self.callback_group, ReentrantCallbackGroup)):
+                    return ("a callback of the client's own callback group, which runs one "
+                            'callback at a time')
+            frame = frame.f_back
+        return ''
+
     def _spin(self, done, timeout):
         """Let callbacks run until ``done()`` or ``timeout`` s; return ``done()``.
 
-        A node in an executor is spun by it (in another thread): this waits.
+        A node in an executor is spun by it (in another thread): this waits,
+        unless nothing can run the callbacks waited for (``_cannot_wait``).
         A node in none is spun here, by an executor of this call's own.
         """
         deadline = time.monotonic() + max(0.0, timeout)
         if self.node.executor is not None:
+            cause = self._cannot_wait(self.node.executor)
+            if cause:
+                raise BlockingCallError(
+                    f'a blocking call to {self.planner} from {cause}: its answer could never '
+                    'be delivered. Use plan_async (and a done callback), or spin the node in a '
+                    "MultiThreadedExecutor with this client's callback_group other than the "
+                    "caller's (the default: a ReentrantCallbackGroup of its own)")
             while not done() and time.monotonic() < deadline:
                 time.sleep(0.005)
             return done()
@@ -320,28 +374,14 @@ class PlannerClient:
 
 
 def call_planner(inputs, node='/climb_planner', timeout=30.0):
-    """Plan through a node's ~/plan service and wait for the matching ~/trajectory.
+    """Plan through ``node``'s ~/plan (``PlannerClient.plan``) in a process of its own.
 
-    A process of its own: rclpy is initialised here and shut down after (for
-    a node of an application's own, use PlannerClient).
-
-    Parameters
-    ----------
-    inputs : dict
-        Request fields (``messages.REQUEST_FIELDS``).
-    node : str
-        Fully qualified name of the planner node.
-    timeout : float
-        Seconds to wait for the service, the response and the trajectory.
-
-    Returns
-    -------
-    ClimbSolution
-
-    Raises
-    ------
-    CallError
-        When the service is not there, times out, or refuses the request.
+    rclpy is initialised here and shut down after (for an application's own
+    node, use PlannerClient). ``inputs``: the request fields
+    (``messages.REQUEST_FIELDS``); ``timeout`` [s] bounds the wait for the
+    service, the answer and the trajectory. Returns the ClimbSolution,
+    converged or not; raises ValueError for an invalid request, CallError
+    for no planner or no answer in time.
     """
     rclpy.init(args=[])
     client_node = rclpy.create_node(f'climb_planner_call_{os.getpid()}')

@@ -6,6 +6,7 @@ every wait blocks on an answer or on the node's own lines.
 """
 
 import signal
+import subprocess
 import time
 
 from climb_planner import solve_climb
@@ -15,7 +16,7 @@ from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
 import pytest
 from rosnode import DOUBLE, lifecycle_command, PAPER, PlannerClient, PlannerProcess
-from rosnode import raw_parameter
+from rosnode import raw_parameter, tool_command
 from test_lifecycle import FAULTS, processes_with
 
 
@@ -88,6 +89,14 @@ def test_a_plan_is_served_in_the_active_state_only(managed):
 def test_a_transition_that_does_not_exist_is_refused(managed):
     assert not managed.transition('activate')       # unconfigured: no activate
     assert managed.state() == 'unconfigured'
+    # A call meanwhile finds no ~/plan (made in configure) and says why, from ~/get_state.
+    called = subprocess.run(tool_command() + ['call', '--target-altitude', '35000',
+                                              '--initial-speed', '960', '--horizon', '40',
+                                              '--timeout', '3'],
+                            capture_output=True, text=True, timeout=120)
+    assert called.returncode == 3, called
+    assert ('not available after 3 s; /climb_planner is a managed (lifecycle) node in state '
+            'unconfigured') in called.stderr, called.stderr
 
 
 def test_a_refused_start_up_value_fails_configure_until_it_is_set(ros):

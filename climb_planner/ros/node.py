@@ -305,13 +305,17 @@ class ClimbPlannerNode(PlannerParameters, Node):
         return self._question(request, response, answer)
 
     def _question(self, request, response, answer):
-        """Answer a feasibility request with ``answer(settings)``; refuse bad input as ~/plan."""
+        """Answer a feasibility request with ``answer(settings)``; refuse bad input as ~/plan.
+
+        An empty request is a probe, as on ~/plan: refused, logged at DEBUG only.
+        """
         try:
             with self._work():
                 try:
                     return self._answer(response, True, answer(self._current_settings()))
                 except messages.RequestError as error:
-                    return self._answer(response, False, f'invalid request: {error}')
+                    return self._answer(response, False, f'invalid request: {error}',
+                                        log=bool(request.parameters))
                 except Exception as error:  # the node answers, whatever happened
                     self.get_logger().error(traceback.format_exc())
                     return self._answer(response, False,
