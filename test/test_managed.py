@@ -137,7 +137,7 @@ def test_a_stop_in_any_state_exits_0(ros, steps, number):
 
 
 def test_a_stop_while_configure_compiles_ends_the_process(ros, tmp_path):
-    """SIGTERM while ``configure`` compiles into an empty cache: exit 0, no helper left."""
+    """While ``configure`` compiles into an empty cache: get_state answers; SIGTERM: exit 0."""
     cache = str(tmp_path / 'cache')
     planner = Managed(env={'XDG_CACHE_HOME': cache, 'NUMBA_CACHE_DIR': ''})
     try:
@@ -147,6 +147,8 @@ def test_a_stop_while_configure_compiles_ends_the_process(ros, tmp_path):
         while len(processes_with(cache)) < 2:
             assert time.monotonic() < deadline and planner.process.process.poll() is None
             time.sleep(0.01)
+        # ~/get_state (ros2 lifecycle get) answers meanwhile, from a group of its own.
+        assert planner.state() == 'configuring'
         status, out, err = planner.process.signal(signal.SIGTERM)
         assert status == 0 and not any(fault in out + err for fault in FAULTS), err
         assert ': configured:' not in err     # it ended inside configure

@@ -22,15 +22,19 @@ launch_ros's ``LifecycleNode`` or nav2's lifecycle_manager:
 - SIGINT or SIGTERM in any state take the node to finalized (``on_shutdown``)
   and the process exits 0.
 
-The lifecycle services run in a callback group of their own, so a configure
-that compiles holds up neither the parameter services nor /diagnostics. Bond
+The lifecycle services run in callback groups of their own: ``change_state``
+in one that runs a transition at a time, the others (``get_state``, what
+``ros2 lifecycle get`` calls, the available states and transitions, the
+graph) in a reentrant one, so they answer while a ``configure`` compiles
+(``configuring``), as the parameter services and /diagnostics do. Bond
 (nav2's heartbeat) is not offered: run nav2's lifecycle_manager with
 ``bond_timeout: 0.0``.
 """
 
 import sys
+import weakref
 
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
@@ -45,7 +49,15 @@ class ManagedClimbPlannerNode(LifecycleNodeMixin, ClimbPlannerNode):
 
     def __init__(self, signals, **kwargs):
         ClimbPlannerNode.__init__(self, managed=True, **kwargs)
-        LifecycleNodeMixin.__init__(self, callback_group=MutuallyExclusiveCallbackGroup())
+        transitions = MutuallyExclusiveCallbackGroup()
+        LifecycleNodeMixin.__init__(self, callback_group=transitions)
+        queries = ReentrantCallbackGroup()      # they only read the state machine
+        for service in (self._service_get_state, self._service_get_available_states,
+                        self._service_get_available_transitions,
+                        self._service_get_transition_graph):
+            transitions.entities.discard(weakref.ref(service))
+            service.callback_group = queries
+            queries.add_entity(service)
         for publisher in (self._trajectory, self._path, self._envelope):
             self.add_managed_entity(publisher)      # enabled while active
         self._signals = signals
