@@ -399,3 +399,390 @@ def path_message(t, h, gamma, x, stamp, frame_id, max_poses):
         pose.pose.orientation.w = math.cos(0.5 * float(gamma[index]))
         message.poses.append(pose)
     return message
+
+
+# The exact landscape H(gamma0) = h(t_f; gamma0) of the ODE over gamma0 in [-pi/2, pi/2].
+
+_SIN_E3, _COS_E3 = math.sin(E3), math.cos(E3)
+_DRAG_K = 0.5 * RHO0 * C_D * S_F / M_F      # D / m_f = _DRAG_K exp(-h / B9) V^2
+_LIFT_K = 0.5 * RHO0 * C_L * S_F / M_F
+#: Uniform samples of the scan (spacing pi / 1024 = 3.1e-3 rad) and climbs per stacked solve.
+LANDSCAPE_SAMPLES = 1025
+LANDSCAPE_CHUNK = 257
+#: DOP853 tolerances: the scan and its refinement (SCAN_RTOL), the extrema and roots
+#: (REFINE_RTOL). A stacked solve of n climbs asks rtol / sqrt(n) (scipy's error norm is
+#: the RMS over all components; this keeps every climb's local error within rtol).
+SCAN_RTOL = 1e-10
+REFINE_RTOL = 1e-12
+_SMALLEST_RTOL = 2.5e-14
+#: Absolute tolerances per state (h, gamma, V and their tangents) are rtol times these.
+_ATOL_SCALE = np.array([1e3, 1.0, 1e2, 1e3, 1.0, 1e2])
+#: A march whose V falls to V_FLOOR [ft/s] stops being valid: H = -inf.
+V_FLOOR = 1e-3
+#: An interval of the samples is bisected (quartered) while the Hermite cubic through its
+#: ends (values and slopes) departs from the chord by more than HIDDEN_TOLERANCE (1 +
+#: max |H|) [ft], down to MIN_WIDTH [rad]; one between a valid and an invalid march down
+#: to BOUNDARY_WIDTH; at most REFINE_LEVELS rounds.
+HIDDEN_TOLERANCE = 1e-4
+MIN_WIDTH = 1e-11
+BOUNDARY_WIDTH = 1e-10
+REFINE_LEVELS = 40
+#: Extrema (zeros of dH/dgamma0) to EXTREMUM_XTOL [rad], by multisection on the slope's
+#: sign with EXTREMUM_POINTS interior points a round; roots of H = target to ROOT_XTOL.
+EXTREMUM_XTOL = 1e-12
+EXTREMUM_POINTS = 7
+EXTREMUM_MERGE = 1e-9
+ROOT_XTOL = 1e-14
+ROOT_MERGE = 1e-12
+#: A round of the refinement of a zero evaluates its estimate and points these fractions of
+#: the bracket's width either side of it (and the midpoint).
+ZOOM_OFFSETS = np.array([1e-1, 1e-2, 1e-3, 1e-4])
+
+
+def _tangent_rhs(t, y, alive):
+    """Return f of (h, gamma, V) and of their derivatives by gamma(0): y of shape (6 n,)."""
+    h, g, v, dh, dg, dv = y.reshape(6, -1)
+    e = np.exp(-h / B9)
+    sin_g, cos_g = np.sin(g), np.cos(g)
+    drag, lift = _DRAG_K * e * v * v, _LIFT_K * e * v * v
+    inv_v = 1.0 / v
+    f2 = (drag * _SIN_E3 + lift + G * (sin_g * _SIN_E3 - cos_g)) * inv_v
+    out = np.empty((6, h.size))
+    out[0] = v * sin_g
+    out[1] = f2
+    out[2] = (_COS_E3 - 1.0) * (drag + G * sin_g)
+    out[3] = v * cos_g * dg + sin_g * dv
+    out[4] = (-(drag * _SIN_E3 + lift) / B9 * inv_v * dh
+              + G * (cos_g * _SIN_E3 + sin_g) * inv_v * dg
+              + (2.0 * (drag * _SIN_E3 + lift) * inv_v - f2) * inv_v * dv)
+    out[5] = (_COS_E3 - 1.0) * (-drag / B9 * dh + G * cos_g * dg + 2.0 * drag * inv_v * dv)
+    out[:, ~alive] = 0.0
+    return out.ravel()
+
+
+def _march(gamma0, v0, horizon, h0, rtol):
+    """Return (H, dH/dgamma0) of the ODE's climbs from gamma0 (an array), one stacked DOP853 solve.
+
+    A climb whose V reaches V_FLOOR is stopped there (a terminal event restarts
+    the others) and has H = -inf, slope nan; so has one the solver fails on alone.
+    """
+    n = gamma0.size
+    y = np.concatenate([np.full(n, float(h0)), gamma0, np.full(n, float(v0)),
+                        np.zeros(n), np.ones(n), np.zeros(n)])
+    alive = np.ones(n, dtype=bool)
+    tol = max(rtol / math.sqrt(n), _SMALLEST_RTOL)
+    atol = np.repeat(tol * _ATOL_SCALE, n)
+    t = 0.0
+
+    def floor(t, y):
+        return np.min(y[2 * n:3 * n][alive], initial=np.inf) - V_FLOOR
+    floor.terminal = True
+    floor.direction = -1
+
+    while t < horizon and alive.any():
+        sol = integrate.solve_ivp(lambda t, y: _tangent_rhs(t, y, alive), (t, horizon), y,
+                                  method='DOP853', rtol=tol, atol=atol, events=floor)
+        if sol.status == 1:
+            t, y = sol.t_events[0][0], sol.y_events[0][0].copy()
+            speeds = np.where(alive, y[2 * n:3 * n], np.inf)
+            alive[np.argmin(speeds)] = False
+            alive &= speeds > V_FLOOR * (1.0 + 1e-9)
+            continue
+        if sol.status < 0:
+            if n == 1:
+                return np.array([-np.inf]), np.array([np.nan])
+            half = n // 2
+            parts = [_march(part, v0, horizon, h0, rtol)
+                     for part in (gamma0[:half], gamma0[half:])]
+            return (np.concatenate([parts[0][0], parts[1][0]]),
+                    np.concatenate([parts[0][1], parts[1][1]]))
+        y = sol.y[:, -1]
+        break
+    y = y.reshape(6, n)
+    ok = alive & np.isfinite(y[0]) & np.isfinite(y[3])
+    return np.where(ok, y[0], -np.inf), np.where(ok, y[3], np.nan)
+
+
+class _Landscape:
+    """H and dH/dgamma0 of one start (v0, horizon, h0), evaluated in stacked chunks."""
+
+    def __init__(self, v0, horizon, h0):
+        self.v0, self.horizon, self.h0 = float(v0), float(horizon), float(h0)
+        self.evaluations = 0
+
+    def __call__(self, gamma0, rtol):
+        gamma0 = np.asarray(gamma0, dtype=float)
+        order = np.argsort(gamma0)
+        values, slopes = np.empty(gamma0.size), np.empty(gamma0.size)
+        for start in range(0, gamma0.size, LANDSCAPE_CHUNK):
+            chunk = order[start:start + LANDSCAPE_CHUNK]
+            values[chunk], slopes[chunk] = _march(gamma0[chunk], self.v0, self.horizon, self.h0,
+                                                  rtol)
+        self.evaluations += gamma0.size
+        return values, slopes
+
+
+def _unresolved_intervals(grid, values, slopes, tolerance):
+    """Return the indices i of the intervals [grid[i], grid[i + 1]] left unresolved."""
+    width = np.diff(grid)
+    finite = np.isfinite(values)
+    both = finite[:-1] & finite[1:]
+    with np.errstate(invalid='ignore'):
+        chord = np.where(both, np.diff(np.where(finite, values, 0.0)) / width, 0.0)
+        bulge = width * np.maximum(np.abs(slopes[:-1] - chord), np.abs(slopes[1:] - chord))
+    flagged = (both & (bulge > tolerance) & (width > MIN_WIDTH)) | (
+        (finite[:-1] != finite[1:]) & (width > BOUNDARY_WIDTH))
+    return np.flatnonzero(flagged)
+
+
+def _merge(grid, values, slopes, points, new_values, new_slopes):
+    grid = np.concatenate([grid, points])
+    order = np.argsort(grid, kind='stable')
+    return (grid[order], np.concatenate([values, new_values])[order],
+            np.concatenate([slopes, new_slopes])[order])
+
+
+def _sign_changes(values):
+    """Return the indices i where values[i] and values[i + 1] have strictly opposite signs."""
+    return np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
+
+
+def _zeros(landscape, brackets, target, xtol, first_points=0):
+    """Refine brackets of sign changes of H - target (target None: of dH/dgamma0).
+
+    A bracket is (a, b, f(a), f(b), dH/dgamma0 at a and b, H at a and b).
+    Each round evaluates, in one stacked solve for all brackets, the midpoint,
+    an estimate of the zero (Newton's on H from the end nearer the target, the
+    chord's on the slope) and points ZOOM_OFFSETS of the width either side of
+    it, then follows every sign change among them (more than one: sub-structure
+    splits a bracket): at least halving, near a simple zero a thousandfold and
+    more. ``first_points``: a first round of that many uniform points instead.
+    Returns [(zero, H there, sign of f below it)], each zero the end of a
+    bracket at most xtol wide where |f| is smaller.
+    """
+    def value(h, slope):
+        if target is None:
+            return np.where(np.isfinite(slope), slope, 0.0)
+        return np.where(np.isfinite(h), h - target, -np.inf)
+
+    zeros, rounds = [], 0
+    while brackets:
+        point_lists = []
+        for a, b, fa, fb, sa, sb, _, _ in brackets:
+            w = b - a
+            if rounds == 0 and first_points:
+                point_lists.append(a + w * np.arange(1, first_points + 1) / (first_points + 1))
+                continue
+            if target is not None:
+                x, fx, sx = (a, fa, sa) if abs(fa) < abs(fb) else (b, fb, sb)
+                guess = x - fx / sx if np.isfinite(sx) and sx != 0.0 else np.nan
+            else:
+                guess = a - fa * w / (fb - fa)
+            guess = guess if a < guess < b else 0.5 * (a + b)
+            candidates = np.concatenate([[0.5 * (a + b), guess], guess - w * ZOOM_OFFSETS,
+                                         guess + w * ZOOM_OFFSETS])
+            point_lists.append(np.unique(candidates[(candidates > a) & (candidates < b)]))
+        points = np.concatenate(point_lists)
+        heights, slopes = landscape(points, REFINE_RTOL)
+        found, start = [], 0
+        for (a, b, fa, fb, sa, sb, ha, hb), inner in zip(brackets, point_lists):
+            part = slice(start, start + inner.size)
+            start += inner.size
+            xs = np.concatenate([[a], inner, [b]])
+            fs = np.concatenate([[fa], value(heights[part], slopes[part]), [fb]])
+            ss = np.concatenate([[sa], slopes[part], [sb]])
+            hs = np.concatenate([[ha], heights[part], [hb]])
+            for k in np.flatnonzero(fs[1:-1] == 0.0) + 1:
+                zeros.append((xs[k], hs[k], np.sign(fs[k - 1])))
+            for k in _sign_changes(fs):
+                if xs[k + 1] - xs[k] > xtol:
+                    found.append((xs[k], xs[k + 1], fs[k], fs[k + 1], ss[k], ss[k + 1], hs[k],
+                                  hs[k + 1]))
+                else:
+                    end = k if abs(fs[k]) <= abs(fs[k + 1]) else k + 1
+                    zeros.append((xs[end], hs[end], np.sign(fs[k])))
+        brackets, rounds = found, rounds + 1
+    return sorted((float(x), float(h), float(sign)) for x, h, sign in zeros)
+
+
+def _extrema(landscape, grid, values, slopes):
+    """Refine every sign change of the slope to EXTREMUM_XTOL; return [(gamma0, H, kind)]."""
+    # The samples on either side of a sign change again at REFINE_RTOL (the scan's slopes
+    # near an extremum may have the wrong sign), then the sign changes of those.
+    values, slopes = values.copy(), slopes.copy()
+    changes = _sign_changes(np.where(np.isfinite(slopes), slopes, 0.0))
+    if changes.size:
+        near = np.unique(np.clip(np.concatenate([changes + k for k in (-1, 0, 1, 2)]), 0,
+                                 grid.size - 1))
+        values[near], slopes[near] = landscape(grid[near], REFINE_RTOL)
+    finite = np.where(np.isfinite(slopes), slopes, 0.0)
+    # A sample where the slope is 0 exactly: a max or min after the sign of its neighbours.
+    exact = [(float(grid[i]), float(values[i]), float(np.sign(finite[i - 1])))
+             for i in np.flatnonzero(finite[1:-1] == 0.0) + 1]
+    brackets = [(grid[i], grid[i + 1], finite[i], finite[i + 1], finite[i], finite[i + 1],
+                 values[i], values[i + 1]) for i in _sign_changes(finite)]
+    zeros = sorted(exact + _zeros(landscape, brackets, None, EXTREMUM_XTOL,
+                                  first_points=EXTREMUM_POINTS))
+    # Zeros closer than EXTREMUM_MERGE are the slope's rounding about one extremum (an odd
+    # count: of the first one's kind, its best value) or about none (an even count).
+    extrema, group = [], []
+    for zero in zeros + [(math.inf, 0.0, 0.0)]:
+        if group and zero[0] - group[-1][0] > EXTREMUM_MERGE:
+            if len(group) % 2 and group[0][2] != 0:
+                kind = 'max' if group[0][2] > 0 else 'min'
+                best = (max if kind == 'max' else min)(group, key=lambda z: z[1])
+                extrema.append((best[0], best[1], kind))
+            group = []
+        group.append(zero)
+    return extrema
+
+
+def _roots(landscape, grid, values, slopes, target):
+    """Every root of H = target between the points of grid (H monotone between them)."""
+    values, slopes = values.copy(), slopes.copy()
+    f = np.where(np.isfinite(values), values - target, -np.inf)
+    # The ends of the brackets again at REFINE_RTOL (the scan's values are less exact).
+    changes = _sign_changes(f)
+    ends = np.unique(np.concatenate([changes, changes + 1]))
+    if ends.size:
+        values[ends], slopes[ends] = landscape(grid[ends], REFINE_RTOL)
+        f = np.where(np.isfinite(values), values - target, -np.inf)
+    brackets = [(grid[i], grid[i + 1], f[i], f[i + 1], slopes[i], slopes[i + 1], values[i],
+                 values[i + 1]) for i in _sign_changes(f)]
+    roots = sorted([float(x) for x in grid[f == 0.0]]
+                   + [x for x, _, _ in _zeros(landscape, brackets, target, ROOT_XTOL)])
+    # Roots closer than ROOT_MERGE are one root, seen twice through H's rounding.
+    merged = []
+    for root in roots:
+        if merged and root - merged[-1][-1] <= ROOT_MERGE:
+            merged[-1].append(root)
+        else:
+            merged.append([root])
+    return [group[(len(group) - 1) // 2] for group in merged]
+
+
+def _uncertainties(landscape, result):
+    """Return how well 'highest' and 'lowest' are known: 'highest_uncertainty', 'lowest_...'.
+
+    The spread of H over the extremum's gamma0 +- 1, 4, 16, 64 ulps and over
+    its march at a tolerance ten times tighter. At a fold whose core is narrower than
+    gamma0's rounding (slopes 1e12-1e16 ft/rad: short of speed on a long
+    horizon, where the climb rides the unstable equilibrium all the way) this is
+    hundreds to thousands of feet; at an ordinary one, far below a foot.
+    """
+    ulps = np.array([-64.0, -16.0, -4.0, -1.0, 1.0, 4.0, 16.0, 64.0])
+    names = [(name, key) for name, key in (('highest', 'fold'), ('lowest', 'lowest_gamma0'))
+             if result[key] is not None and math.isfinite(result[name])]
+    if not names:
+        return {'highest_uncertainty': math.inf, 'lowest_uncertainty': math.inf}
+    centres = np.array([result[key] for _, key in names])
+    near, _ = landscape(np.concatenate([c + np.spacing(c) * ulps for c in centres]),
+                        REFINE_RTOL)
+    tight, _ = landscape(centres, REFINE_RTOL / 10.0)
+    spreads = {'highest_uncertainty': math.inf, 'lowest_uncertainty': math.inf}
+    for j, (name, _) in enumerate(names):
+        seen = np.concatenate([near[j * ulps.size:(j + 1) * ulps.size], [tight[j]]])
+        spreads[f'{name}_uncertainty'] = float(np.max(np.abs(seen - result[name])))
+    return spreads
+
+
+def exact_landscape(v0, horizon, h0=0.0, x0=0.0, target=None):
+    """Return the exact climb's landscape H(gamma0) = h(t_f) over gamma0 in [-pi/2, pi/2].
+
+    The ODE is the paper's (``paper_rhs``; x0 does not enter H), integrated by
+    DOP853 together with its tangent (dh, dgamma, dV by gamma(0)), many climbs
+    at once as one stacked system (chunks of LANDSCAPE_CHUNK, rtol / sqrt(n)).
+    A march whose V falls to V_FLOOR counts as H = -inf.
+
+    1. Scan: LANDSCAPE_SAMPLES uniform samples of H and dH/dgamma0 (SCAN_RTOL).
+    2. Resolve: every interval whose Hermite cubic (ends' values and slopes)
+       departs from its chord by more than HIDDEN_TOLERANCE (1 + max |H|) is
+       quartered, again and again (REFINE_LEVELS rounds, down to MIN_WIDTH),
+       and so is one between a valid and an invalid march (to BOUNDARY_WIDTH).
+       This zooms geometrically onto the narrow log-like peaks near the
+       unstable equilibrium (slopes ~ 1/distance: each ring of points at
+       distance r is quartered until its intervals are a fraction of r wide)
+       until their core, 1e-8 rad or narrower, is resolved.
+    3. Extrema: every sign change of the slope between neighbouring points,
+       its ends again at REFINE_RTOL, refined by multisection on the sign of
+       the slope (EXTREMUM_POINTS points a round, every sign change among
+       them followed: sub-structure splits a bracket) to EXTREMUM_XTOL.
+    4. Roots of H = target: every sign change of H - target between the
+       neighbouring points of the samples and the extrema (H is monotone
+       between them), Newton + chord in a shrinking bracket, to ROOT_XTOL.
+
+    What it resolves: every extremum and root whose neighbourhood leaves a
+    Hermite-chord mismatch above HIDDEN_TOLERANCE (1 + max |H|) at the scan's
+    spacing or one of its quarterings; a feature narrower than the spacing
+    with no such trace on its neighbours (not seen in this model) is missed.
+    Intervals the refinement gave up on (MIN_WIDTH or REFINE_LEVELS reached)
+    are reported in 'unresolved'.
+
+    Returns a dict: 'highest' and 'fold' (its gamma0; -inf and None when no
+    march is valid), 'lowest' and 'lowest_gamma0', 'highest_uncertainty' and
+    'lowest_uncertainty' [ft] (``_uncertainties``: how well a fold too narrow
+    for double precision is known), 'extrema' (sorted list of
+    (gamma0, H, 'max' or 'min'), interior ones), 'unresolved' (list of
+    (a, b)), 'points' and 'evaluations' (marches); with a target: 'target',
+    'roots' (sorted gamma0 of H = target), 'shallow' (the root nearest below
+    the fold, None if none) and 'steep' (the nearest above, None if none).
+    """
+    landscape = _Landscape(v0, horizon, h0)
+    grid = np.linspace(-0.5 * math.pi, 0.5 * math.pi, LANDSCAPE_SAMPLES)
+    values, slopes = landscape(grid, SCAN_RTOL)
+    unresolved = []
+    for level in range(REFINE_LEVELS + 1):
+        finite = values[np.isfinite(values)]
+        tolerance = HIDDEN_TOLERANCE * (1.0 + (np.max(np.abs(finite)) if finite.size else 0.0))
+        flagged = _unresolved_intervals(grid, values, slopes, tolerance)
+        if not flagged.size:
+            break
+        if level == REFINE_LEVELS:
+            unresolved = [(float(grid[i]), float(grid[i + 1])) for i in flagged]
+            break
+        points = np.concatenate([grid[flagged] + np.diff(grid)[flagged] * k / 4.0
+                                 for k in (1, 2, 3)])
+        grid, values, slopes = _merge(grid, values, slopes, points, *landscape(points, SCAN_RTOL))
+    width = np.diff(grid)
+    unresolved += [(float(grid[i]), float(grid[i + 1])) for i in
+                   _unresolved_intervals(grid, values, slopes, tolerance)
+                   if width[i] <= MIN_WIDTH]
+    extrema = _extrema(landscape, grid, values, slopes)
+    ends = np.array([grid[0], grid[-1]])
+    end_values, end_slopes = landscape(ends, REFINE_RTOL)
+    candidates = [(float(g0), float(v)) for g0, v in zip(ends, end_values)] + [
+        (g0, v) for g0, v, _ in extrema]
+    valid = [c for c in candidates if np.isfinite(c[1])]
+    result = {'extrema': extrema, 'unresolved': unresolved}
+    if valid:
+        result['fold'], result['highest'] = max(valid, key=lambda c: c[1])
+        if np.any(~np.isfinite(values)):
+            result['lowest_gamma0'] = float(grid[np.flatnonzero(~np.isfinite(values))[0]])
+            result['lowest'] = -math.inf
+        else:
+            result['lowest_gamma0'], result['lowest'] = min(valid, key=lambda c: c[1])
+    else:
+        result.update(fold=None, highest=-math.inf, lowest_gamma0=None, lowest=-math.inf)
+    result.update(_uncertainties(landscape, result))
+    if target is not None:
+        inner = np.array([e[0] for e in extrema])
+        points = np.concatenate([grid[1:-1], inner, ends])
+        order = np.argsort(points, kind='stable')
+        all_values = np.concatenate([values[1:-1], [e[1] for e in extrema], end_values])
+        all_slopes = np.concatenate([slopes[1:-1], np.zeros(inner.size), end_slopes])
+        roots = _roots(landscape, points[order], all_values[order], all_slopes[order], target)
+        fold = result['fold']
+        below = [r for r in roots if fold is not None and r < fold]
+        above = [r for r in roots if fold is not None and r > fold]
+        result.update(target=float(target), roots=roots, shallow=below[-1] if below else None,
+                      steep=above[0] if above else None)
+    result.update(points=int(grid.size), evaluations=landscape.evaluations)
+    return result
+
+
+def exact_trajectory(gamma0, v0, horizon, h0=0.0, x0=0.0, rtol=1e-13):
+    """Return the ODE's climb from gamma0 (DOP853) as a callable: t -> array (4, len(t))."""
+    sol = integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (0.0, horizon),
+                              [h0, gamma0, v0, x0], method='DOP853', rtol=rtol,
+                              atol=rtol * np.array([1e3, 1.0, 1e2, 1e3]), dense_output=True)
+    return sol.sol
