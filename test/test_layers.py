@@ -7,6 +7,7 @@ imports it back, however indirectly.
 
 import ast
 import pathlib
+import re
 
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'climb_planner'
 MAX_LINES = 400
@@ -82,3 +83,19 @@ def test_the_graph_is_read():
     assert 'climb_planner.ros.signals' in GRAPH['climb_planner.ros.entry']
     assert 'climb_planner.ros.run' in GRAPH['climb_planner.ros.entry']      # inside a function
     assert 'climb_planner._jit' in GRAPH['climb_planner.numerics.sweep']
+
+
+def test_package_xml_names_every_ros_package_the_code_imports():
+    """Every ROS package the package or its launch file imports is an exec_depend."""
+    root = PACKAGE.parent
+    declared = set(re.findall(r'<exec_depend>(\w+)</exec_depend>',
+                              (root / 'package.xml').read_text()))
+    used = {module.split('.')[0] for name in MODULES for module in imports(name)}
+    for node in ast.walk(ast.parse((root / 'launch/climb_planner.launch.py').read_text())):
+        if isinstance(node, ast.ImportFrom) and not node.level:
+            used.add(node.module.split('.')[0])
+        elif isinstance(node, ast.Import):
+            used.update(alias.name.split('.')[0] for alias in node.names)
+    ros = used & (set(ROS_PACKAGES) | {'launch', 'launch_ros', 'ament_index_python'})
+    assert {'rclpy', 'lifecycle_msgs', 'launch_ros'} <= ros      # the imports are read
+    assert ros <= declared, ros - declared

@@ -37,4 +37,16 @@ def test_every_double_declares_the_range_of_its_rule(name):
 def test_only_doubles_and_integers_have_ranges():
     for name, (default, _, ranges) in DECLARED_PARAMETERS.items():
         kind = {float: 'floating_point_range', int: 'integer_range'}.get(type(default))
-        assert set(ranges) == ({kind} if kind else set()), name
+        assert set(ranges) - {'additional_constraints'} == ({kind} if kind else set()), name
+
+
+@pytest.mark.parametrize('name, values', [('scheme', ['euler', 'rk4', 'rk8']),
+                                          ('climb', ['shallow', 'steep'])])
+def test_a_string_of_a_few_values_names_them_all(name, values):
+    """``additional_constraints`` (``ros2 param describe``) lists what the rule accepts."""
+    default, _, fields = DECLARED_PARAMETERS[name]
+    assert fields['additional_constraints'] == 'one of ' + ', '.join(values)
+    assert default in values and all(obeys(name, value) for value in values)
+    assert not obeys(name, 'other') and not obeys(name, values[0].upper())
+    strings = {n for n, (d, _, f) in DECLARED_PARAMETERS.items() if 'additional_constraints' in f}
+    assert strings == {'scheme', 'climb'}

@@ -6,7 +6,8 @@ in both places. Defaults are ``inputs.DEFAULTS`` and the paper's aircraft.
 No rclpy here but its message types.
 
 Every double parameter declares the range of its rule, so that ``ros2 param
-describe`` and rqt_reconfigure show it. ROS ranges are closed; the bounds are
+describe`` and rqt_reconfigure show it, and each string parameter with a set
+of values names them in ``additional_constraints``. ROS ranges are closed; the bounds are
 the rules' exact edges among doubles: ``> 0`` starts at the least positive
 double (5e-324), ``finite`` spans +-1.7976931348623157e308, and
 ``0 <= accuracy < 1`` is [0, 1] with 1 itself refused by the rule (the
@@ -19,8 +20,10 @@ import sys
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange
 
 from ..numerics import rules
+from ..numerics.climbs import CLIMBS
 from ..numerics.inputs import check_input, DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES
 from ..numerics.model import AIRCRAFT_DESCRIPTIONS, AircraftParameters, PAPER_AIRCRAFT
+from ..numerics.schemes import SCHEMES
 
 _LARGEST = sys.float_info.max
 _SMALLEST = 5e-324                  # the least positive double: x > 0 <=> x >= _SMALLEST
@@ -33,6 +36,12 @@ def _doubles(low, high):
 
 
 _FINITE, _POSITIVE = _doubles(-_LARGEST, _LARGEST), _doubles(_SMALLEST, _LARGEST)
+
+
+def _one_of(choices):
+    """Descriptor fields of a string parameter that takes one of ``choices``."""
+    return {'additional_constraints': 'one of ' + ', '.join(choices)}
+
 
 #: The solver settings a request may override (``solve_climb`` keywords): what each
 #: is and its range; the defaults are ``inputs.DEFAULTS``.
@@ -54,10 +63,10 @@ _SOLVER_SETTINGS = {
     'initial_altitude': ('h(0) [ft] when a request does not give it; finite', _FINITE),
     'initial_x': ('x(0) [ft] when a request does not give it; finite', _FINITE),
     'scheme': ("time stepping: 'euler' (the paper's, first order), 'rk4' (fourth order; "
-               "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", {}),
+               "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", _one_of(SCHEMES)),
     'climb': ('which of the two climbs to a target below the highest reachable altitude: '
               "'shallow' (gamma(0) below that of the highest, the paper's) or 'steep' "
-              '(above it)', {}),
+              '(above it)', _one_of(CLIMBS)),
 }
 SOLVER_PARAMETERS = {name: (DEFAULTS[name], *rest) for name, rest in _SOLVER_SETTINGS.items()}
 #: The aircraft model's constants, as parameters ``aircraft.<name>`` (paper defaults).
