@@ -63,7 +63,8 @@ _SOLVER_SETTINGS = {
     'initial_altitude': ('h(0) [ft] when a request does not give it; finite', _FINITE),
     'initial_x': ('x(0) [ft] when a request does not give it; finite', _FINITE),
     'scheme': ("time stepping: 'euler' (the paper's, first order), 'rk4' (fourth order; "
-               "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)", _one_of(SCHEMES)),
+               "the paper's climb to 1e-9 on 64 steps) or 'rk8' (eighth order; on 4)",
+               _one_of(SCHEMES)),
     'climb': ('which of the two climbs to a target below the highest reachable altitude: '
               "'shallow' (gamma(0) below that of the highest, the paper's) or 'steep' "
               '(above it)', _one_of(CLIMBS)),
