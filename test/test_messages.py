@@ -6,10 +6,11 @@ import os
 import pathlib
 import subprocess
 import sys
+import types
 
 from builtin_interfaces.msg import Time
 from climb_planner import ClimbSolution, ClimbStatus, solve_climb
-from climb_planner.ros import diagnostics, messages, poses
+from climb_planner.ros import diagnostics, feasibility, messages, poses
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path
 import numpy as np
@@ -357,3 +358,26 @@ def test_a_failed_plan_reason_carries_every_field_exactly(target, extra):
                          for name in ('residual', 'update', 'error_estimate')}}
     for name in ('residual', 'update', 'error_estimate'):
         assert repr(fields[name]) == repr(float(getattr(failed, name)))
+
+
+def test_the_envelope_message_is_three_planes_its_dims_describe_whole():
+    """~/envelope: data_offset 0 (MultiArray's padding), the axes in planes of their own."""
+    result = types.SimpleNamespace(speeds=np.array([800.0, 960.0]),
+                                   horizons=np.array([30.0, 40.0, 50.0]),
+                                   highest=np.arange(6.0).reshape(2, 3) * 1000.0)
+    message = feasibility.envelope_message(result)
+    layout = message.layout
+    assert layout.data_offset == 0
+    assert [(d.label, d.size, d.stride) for d in layout.dim] == [
+        ('speed,horizon,highest', 3, 18), ('speeds', 2, 6), ('horizons', 3, 3)]
+    data = np.array(message.data)
+    assert len(data) == layout.dim[0].stride
+    for i, speed in enumerate(result.speeds):
+        for j, horizon in enumerate(result.horizons):
+            at = [k * 6 + i * 3 + j for k in range(3)]
+            assert data[at].tolist() == [speed, horizon, result.highest[i, j]]
+    assert feasibility.envelope_arrays(message) == (
+        [800.0, 960.0], [30.0, 40.0, 50.0], result.highest.tolist())
+    message.layout.data_offset = 5
+    with pytest.raises(ValueError, match='does not match its layout'):
+        feasibility.envelope_arrays(message)

@@ -16,6 +16,7 @@ Both services take ``rcl_interfaces/srv/SetParametersAtomically`` requests, as
   (``envelope_message``); the reason says its size and highest altitude.
 """
 
+import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .messages import parse_request, RequestError
@@ -28,8 +29,8 @@ ENVELOPE_FIELDS = {'speeds': 'double_array', 'horizons': 'double_array',
                    'initial_x': 'double', 'accuracy': 'double'}
 UNITS = {'initial_speed': 'ft/s', 'horizon': 's', 'target_altitude': 'ft',
          'initial_altitude': 'ft', 'initial_x': 'ft', 'speeds': 'ft/s', 'horizons': 's'}
-#: Labels of the ~/envelope message's dimensions.
-ENVELOPE_LABELS = ('speeds', 'horizons', 'highest')
+#: Labels of the ~/envelope message's dimensions (``envelope_message``).
+ENVELOPE_LABELS = ('speed,horizon,highest', 'speeds', 'horizons')
 #: Most points of one ~/envelope map (a 200 x 200 map takes a few seconds).
 MAX_ENVELOPE_POINTS = 40_000
 
@@ -106,20 +107,23 @@ def answer_envelope(parameters, defaults, aircraft):
 def envelope_message(result):
     """Return the ~/envelope Float64MultiArray of a ``reach.Envelope``.
 
-    Layout: ``data_offset`` = S + H; data[0:S] the speeds [ft/s], data[S:S+H]
-    the horizons [s], then the highest altitudes [ft] row-major, speeds by
-    horizons: highest[i][j] at data[S + H + i H + j]. dim[0] 'speeds' (size S,
-    stride S H), dim[1] 'horizons' (size H, stride H), dim[2] 'highest' (size 1).
+    Three planes of S x H values, row-major, ``data_offset`` 0 (as
+    ~/trajectory's rows): dim[0] 'speed,horizon,highest' (size 3, stride
+    3 S H), dim[1] 'speeds' (size S, stride S H), dim[2] 'horizons' (size H,
+    stride H). Plane k, point (i, j) is data[k S H + i H + j]: the speed [ft/s]
+    speeds[i], the horizon [s] horizons[j], and the highest altitude [ft]
+    reached from speeds[i] in horizons[j].
     """
-    speeds, horizons = len(result.speeds), len(result.horizons)
+    speeds, horizons = np.meshgrid(result.speeds, result.horizons, indexing='ij')
+    size = speeds.size
     message = Float64MultiArray()
     message.layout.dim = [
-        MultiArrayDimension(label=ENVELOPE_LABELS[0], size=speeds, stride=speeds * horizons),
-        MultiArrayDimension(label=ENVELOPE_LABELS[1], size=horizons, stride=horizons),
-        MultiArrayDimension(label=ENVELOPE_LABELS[2], size=1, stride=1)]
-    message.layout.data_offset = speeds + horizons
-    message.data = (result.speeds.tolist() + result.horizons.tolist()
-                    + result.highest.ravel().tolist())
+        MultiArrayDimension(label=ENVELOPE_LABELS[0], size=3, stride=3 * size),
+        MultiArrayDimension(label=ENVELOPE_LABELS[1], size=len(result.speeds), stride=size),
+        MultiArrayDimension(label=ENVELOPE_LABELS[2], size=len(result.horizons),
+                            stride=len(result.horizons))]
+    message.data = np.concatenate([speeds.ravel(), horizons.ravel(),
+                                   np.asarray(result.highest, dtype=float).ravel()]).tolist()
     return message
 
 
@@ -128,11 +132,9 @@ def envelope_arrays(message):
     labels = tuple(dim.label for dim in message.layout.dim)
     if labels != ENVELOPE_LABELS:
         raise ValueError(f'not an ~/envelope message: dimensions {labels}')
-    speeds, horizons = message.layout.dim[0].size, message.layout.dim[1].size
-    data = list(message.data)
-    if message.layout.data_offset != speeds + horizons or len(data) != speeds * (horizons + 1) \
-            + horizons:
+    speeds, horizons = message.layout.dim[1].size, message.layout.dim[2].size
+    data = np.asarray(message.data, dtype=float)
+    if message.layout.data_offset != 0 or len(data) != 3 * speeds * horizons:
         raise ValueError('~/envelope message: data does not match its layout')
-    top = data[speeds + horizons:]
-    return (data[:speeds], data[speeds:speeds + horizons],
-            [top[i * horizons:(i + 1) * horizons] for i in range(speeds)])
+    planes = data.reshape(3, speeds, horizons)
+    return planes[0, :, 0].tolist(), planes[1, 0, :].tolist(), planes[2].tolist()
