@@ -10,6 +10,7 @@ from climb_planner.ros import messages, poses
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Parameter
 import references
 from rosnode import BOOL, DOUBLE, INTEGER, matches, PAPER, raw_parameter, running_planner
 from rosnode import STRING, tool_command
@@ -519,3 +520,25 @@ def test_a_double_given_as_text_is_taken_as_that_double(planner, name, text):
         assert value.type == DOUBLE and value.double_value == float(text)
     finally:
         tester.set_parameter(raw_parameter(name, DOUBLE, double_value=before.double_value))
+
+
+def test_a_dump_loaded_back_fails_on_the_read_only_parameters_only(planner):
+    """What ``ros2 param dump`` then ``load`` do: every value set back as it was read.
+
+    Ten are read-only at runtime (docs/operations.md): rclpy's
+    ``start_type_description_service`` and the nine ``qos_overrides.*``.
+    """
+    _, tester = planner
+    names = tester.wait(tester.parameters.list_parameters()).result.names
+    values = tester.wait(tester.parameters.get_parameters(names)).values
+    described = tester.wait(tester.parameters.describe_parameters(names)).descriptors
+    read_only = {d.name for d in described if d.read_only}
+    results = tester.wait(tester.parameters.set_parameters(
+        [Parameter(name=name, value=value) for name, value in zip(names, values)])).results
+    refused = {name for name, result in zip(names, results) if not result.successful}
+    assert refused == read_only and len(read_only) == 10
+    assert {name for name in read_only if name.startswith('qos_overrides.')} == {
+        f'qos_overrides./climb_planner/{topic}.publisher.{policy}'
+        for topic in ('trajectory', 'path', 'envelope')
+        for policy in ('depth', 'history', 'reliability')}
+    assert 'start_type_description_service' in read_only
