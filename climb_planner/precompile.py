@@ -148,7 +148,7 @@ def _compile_landscape():
     constants = PAPER_AIRCRAFT.kernel_constants()
     prolong_rk8(np.zeros((4, 2)), np.empty((4, 5)), 10.0, constants)
     landscape.march_path(EULER, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 4)
-    landscape.survey(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, lowest=True)
+    landscape.survey(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0)
     landscape.roots_in(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, 1.0, 1.3, True, 1.1)
     landscape.final_altitudes(RK8, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 2)
 

@@ -125,13 +125,21 @@ def test_gamma0_is_reported_in_minus_pi_to_pi():
     assert again.gamma[0] == pytest.approx(solution.gamma[0], abs=1e-12)
 
 
-def test_an_unreachable_plan_says_from_which_horizon_it_is_reachable():
+def test_an_unreachable_plan_says_which_longer_horizon_reaches_it():
+    # Newton on t_f from the plan's horizon against shortest_horizon's scan from 0: the two
+    # searches share nothing but the survey, and meet where the highest altitude grows with t_f.
     solution = solve_climb(60000.0, 960.0, 40.0)
     assert solution.status is ClimbStatus.UNREACHABLE
     soonest = shortest_horizon(60000.0, 960.0)
-    assert f'reachable from t_f >= {soonest.horizon:.6g} s' in solution.message
-    never = solve_climb(400000.0, 960.0, 40.0)
-    assert 'not reachable with t_f <= 600 s' in never.message
+    assert f'reachable with a horizon of {soonest.horizon:.6g} s' in solution.message
+    far = solve_climb(200000.0, 960.0, 40.0)
+    assert f'horizon of {shortest_horizon(200000.0, 960.0).horizon:.6g} s' in far.message
+    never = solve_climb(4e6, 960.0, 40.0)
+    assert math.isnan(shortest_horizon(4e6, 960.0).horizon)
+    assert 'not reachable with t_f in [40, 300] s either' in never.message
+    beyond = solve_climb(4e6, 960.0, 400.0, nodes=1000)
+    assert beyond.status is ClimbStatus.UNRESOLVED
+    assert 'held resolved up to t_f = 300 s only' in beyond.message
 
 
 @pytest.mark.parametrize('v0, tf, h0', [(960.0, 40.0, 0.0), (500.0, 120.0, 15000.0),

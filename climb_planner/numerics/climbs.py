@@ -7,18 +7,19 @@ the *steep* one the root nearest above it, both on the plan's own scheme and
 grid.
 
 Newton from the ladder's guess (``guess``) usually lands on the shallow climb.
-Every plan is checked against a *survey* of the exact climb (``rk8`` steps of at
-most PROXY_STEP s: its roots within ~1e-9 rad of the exact ones): when Newton
-found the climb asked for, its gamma(0) is the survey's root give or take the
-scheme's error. Otherwise, or when Newton failed, the plan's own grid is
-surveyed (samples of H by marches of the plan's scheme and step) and the
-root asked for is marched (*shooting*) into the guess of the sweep-Newton, which
-then converges in an iteration or two: no reachable target is missed.
+Every plan is checked against a resolved *survey* of the exact climb (``rk8``
+steps of at most PROXY_STEP s): Newton found the climb asked for when its
+gamma(0) lies inside that root's *monotone piece*, the run of gamma(0) around
+it where the survey shows H monotone and no other root. Otherwise, or when
+Newton failed, the root is found on the plan's own grid by Newton's method
+inside that piece, or, when the exact climb has no such root, by a resolved
+survey of the plan's grid; the root is marched (*shooting*) into the guess of
+the sweep-Newton, which then converges in an iteration or two.
 """
 
 import math
 
-from .landscape import march_path, roots_in, SAMPLE_SPACING, survey
+from .landscape import march_path, roots_in, survey
 from .schemes import RK8
 
 SHALLOW, STEEP = 'shallow', 'steep'
@@ -27,11 +28,6 @@ CLIMBS = (SHALLOW, STEEP)
 #: horizon beyond PROXY_STEP PROXY_MAX_NODES s gets longer steps: a coarser guide).
 PROXY_STEP = 20.0
 PROXY_MAX_NODES = 500
-#: Newton's gamma(0) is the survey's root when within this fraction of the gap
-#: to the nearest of the fold and the other root ...
-MATCH_FRACTION = 0.25
-#: ... and within this [rad] (beyond it the plan's grid is surveyed).
-MATCH_LIMIT = 0.05
 #: A grid of at most DIRECT_STEPS stage evaluations finds the other climb on
 #: itself; a finer one extrapolates it from its companion.
 DIRECT_STEPS = 4096
@@ -67,15 +63,19 @@ def grid_survey(problem, nodes):
                   problem.x0, problem.horizon, nodes, problem.target)
 
 
+def unresolved(survey_fields):
+    """Return the first gamma(0) interval [rad] a survey could not resolve, or None."""
+    low = survey_fields['unresolved_low']
+    return None if math.isnan(low) else (low, survey_fields['unresolved_high'])
+
+
 def is_climb(gamma0, exact, climb):
-    """Tell whether the plan's gamma(0) [rad, wrapped] is the exact survey's ``climb``."""
-    wanted, unwanted = exact[climb], exact[other(climb)]
-    if not math.isfinite(wanted):
-        return False
-    gap = abs(wanted - exact['fold_gamma0'])
-    if math.isfinite(unwanted):
-        gap = min(gap, abs(wanted - unwanted))
-    return abs(gamma0 - wanted) <= min(MATCH_FRACTION * gap, MATCH_LIMIT)
+    """Tell whether the plan's gamma(0) [rad, wrapped] is the exact survey's ``climb``.
+
+    It is when it lies inside that root's monotone piece (the module docstring).
+    """
+    return (math.isfinite(exact[climb])
+            and exact[climb + '_low'] < gamma0 < exact[climb + '_high'])
 
 
 def shoot(problem, nodes, gamma0):
@@ -84,31 +84,28 @@ def shoot(problem, nodes, gamma0):
                       problem.speed, problem.x0, problem.horizon, nodes)[0]
 
 
-def _bracket(exact, climb):
-    """Return (low, high, rising) around the exact survey's root of ``climb``."""
-    root, fold = exact[climb], exact['fold_gamma0']
-    if climb == SHALLOW:
-        return root - SAMPLE_SPACING, min(fold, root + SAMPLE_SPACING), True
-    return max(fold, root - SAMPLE_SPACING), root + SAMPLE_SPACING, False
-
-
 def _root(problem, nodes, exact, climb, guess):
-    low, high, rising = _bracket(exact, climb)
+    """Return the root of ``climb`` on the plan's grid inside the exact root's piece, or nan.
+
+    Newton starts from ``guess`` [rad] when it lies inside the piece, else from
+    the exact root.
+    """
+    low, high = exact[climb + '_low'], exact[climb + '_high']
     return float(roots_in(problem.scheme.code, problem.constants, problem.altitude, problem.speed,
-                          problem.x0, problem.horizon, nodes, problem.target,
-                          max(low, -0.5 * math.pi), min(high, 0.5 * math.pi), rising, guess))
+                          problem.x0, problem.horizon, nodes, problem.target, low, high,
+                          climb == SHALLOW, guess if low < guess < high else exact[climb]))
 
 
 def grid_root(problem, nodes, exact, climb):
     """Return gamma(0) [rad] of ``climb`` on the plan's grid near the exact survey's, or None.
 
-    Newton from the exact root, in its bracket; None when the exact climb has
-    no such root, or the grid's root is not the same climb (``is_climb``).
+    Newton from the exact root, inside its monotone piece; None when the exact
+    climb has no such root, or the grid has none in that piece.
     """
     if not math.isfinite(exact[climb]):
         return None
     root = _root(problem, nodes, exact, climb, exact[climb])
-    return root if math.isfinite(root) and is_climb(root, exact, climb) else None
+    return root if math.isfinite(root) else None
 
 
 def other_climb(problem, nodes, gamma0, exact, coarser):

@@ -19,6 +19,7 @@ from .climbs import PROXY_STEP
 from .inputs import check_input
 from .landscape import final_altitudes, survey
 from .model import AircraftParameters, PAPER_AIRCRAFT
+from .resolve import RESOLVED_HORIZON
 from .rules import positive, real
 from .schemes import RK8
 
@@ -99,8 +100,9 @@ def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
     """Survey exact climbs (1-D arrays) to ``accuracy``; return arrays by name.
 
     Names: those of ``landscape.survey`` with 'highest' (and 'lowest') the 4N
-    values, plus 'error' (the bound) and 'nodes' (N); 'met' False where
-    MAX_DOUBLINGS did not bring the error within ``accuracy``.
+    values, plus 'error' (the bound) and 'nodes' (N); 'met' False, and 'error'
+    inf, where MAX_DOUBLINGS did not bring the error within ``accuracy`` or the
+    survey did not resolve H (``landscape``).
     """
     count = h0.shape[0]
     nodes = np.maximum(2, np.ceil(horizon / PROXY_STEP)).astype(np.int64)
@@ -111,9 +113,10 @@ def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
         if pending.shape[0] == 0:
             break
         at = (h0[pending], v0[pending], x0[pending], horizon[pending])
-        fields = survey(RK8, constants, *at, nodes[pending], lowest=lowest)
+        fields = survey(RK8, constants, *at, nodes[pending])
         checks = [('highest', 'fold_gamma0')] + ([('lowest', 'lowest_gamma0')] if lowest else [])
-        finest, bound, ok = {}, np.zeros(pending.shape[0]), np.ones(pending.shape[0], bool)
+        finest, bound = {}, np.zeros(pending.shape[0])
+        ok = np.isnan(fields['unresolved_low']) & (at[3] <= RESOLVED_HORIZON)
         for value, where in checks:
             coarse = fields[value]
             middle, fine = (final_altitudes(RK8, constants, fields[where], *at,
@@ -128,7 +131,7 @@ def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
         store = ok | (doubling == MAX_DOUBLINGS)
         for name, values in {**fields, **finest}.items():
             result.setdefault(name, np.full(count, math.nan))[pending[store]] = values[store]
-        result['error'][pending[store]] = bound[store]
+        result['error'][pending[store]] = np.where(ok, bound, math.inf)[store]
         result['nodes'][pending[store]] = nodes[pending[store]]
         result['met'][pending[store]] = ok[store]
         nodes[pending[~ok]] *= 2
@@ -141,23 +144,19 @@ def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: fl
                    aircraft: Optional[AircraftParameters] = None) -> Band:
     """Return the ``Band`` of final altitudes [ft] reachable in ``horizon`` [s] from V0 [ft/s].
 
-    Raises ValueError on invalid input (the field and its rule) and when the
-    accuracy is not met within MAX_DOUBLINGS doublings of the steps.
+    ``error`` is inf when the accuracy is not met within MAX_DOUBLINGS doublings
+    of the steps, or the survey of h(t_f) over gamma(0) is not resolved
+    (``landscape``; beyond RESOLVED_HORIZON s it is not held resolved): the
+    band is then not known. Raises ValueError on invalid
+    input (the field and its rule).
     """
     fields = _checked_survey(
         _constants(aircraft), *(np.array([value]) for value in (
             check_input('initial_altitude', initial_altitude),
             check_input('initial_speed', initial_speed), check_input('initial_x', initial_x),
             _horizon('horizon', horizon))), _accuracy(accuracy), lowest=True)
-    _require_met(fields['met'][0], accuracy)
     return Band(*(float(fields[name][0]) for name in (
         'highest', 'fold_gamma0', 'lowest', 'lowest_gamma0', 'error')), int(fields['nodes'][0]))
-
-
-def _require_met(met, accuracy):
-    if not met:
-        raise ValueError(f'accuracy {accuracy:g} is not met within {MAX_DOUBLINGS} doublings '
-                         'of the steps: ask for less accuracy')
 
 
 def _horizon_search(constants, targets, h0, v0, x0, accuracy, low, high):
@@ -254,13 +253,41 @@ def shortest_horizon(target_altitude: float, initial_speed: float, *,
     return Horizon(float(horizon[0]), float(gamma0[0]), limit)
 
 
-def reachable_from(problem):
-    """Return the unreachable plan's note: from which horizon its target is reachable."""
-    horizon, _ = shortest_horizons(problem.constants, *(np.array([value]) for value in (
-        problem.target, problem.speed, problem.altitude, problem.x0)), DEFAULT_ACCURACY)
-    if math.isfinite(horizon[0]):
-        return f'reachable from t_f >= {horizon[0]:.6g} s'
-    return f'not reachable with t_f <= {SHORTEST_HORIZON_LIMIT:g} s'
+def reachable_from(problem, exact):
+    """Return the unreachable plan's note: the longer horizon [s] that reaches its target.
+
+    Newton's method on t_f from the plan's own horizon, whose exact survey
+    ``exact`` gives the highest (for a descent: the lowest) altitude and its
+    rate dH/dt_f, safeguarded by the bracket it builds; each step is one
+    checked survey, so the note costs a few surveys. It looks up to
+    RESOLVED_HORIZON s (``landscape``) and says so when that is not enough.
+    """
+    limit = min(SHORTEST_HORIZON_LIMIT, RESOLVED_HORIZON)
+    if problem.horizon >= limit:
+        return f'horizons beyond {limit:g} s are not searched'
+    climbing = problem.target >= problem.altitude
+    key = 'highest' if climbing else 'lowest'
+    t, value, rate = problem.horizon, exact[key], exact[key + '_rate']
+    low, high = t, math.nan
+    for _ in range(HORIZON_ROUNDS):
+        if t >= limit and not (value >= problem.target if climbing else
+                               value <= problem.target):
+            return f'not reachable with t_f in [{problem.horizon:g}, {t:g}] s either'
+        if value >= problem.target if climbing else value <= problem.target:
+            high = t
+        else:
+            low = t
+        if high - low <= HORIZON_TOLERANCE * (1.0 + high):
+            break
+        following = t + (problem.target - value) / rate
+        if not (following > low and (math.isnan(high) or following < high)):
+            following = 0.5 * (low + high) if math.isfinite(high) else low + HORIZON_SPACING
+        t = min(following, limit)
+        fields = _checked_survey(problem.constants, *(np.array([v]) for v in (
+            problem.altitude, problem.speed, problem.x0, t)), DEFAULT_ACCURACY,
+            lowest=not climbing)
+        value, rate = float(fields[key][0]), float(fields[key + '_rate'][0])
+    return f'reachable with a horizon of {high:.6g} s'
 
 
 def _grid(name, values):
@@ -281,9 +308,11 @@ def envelope(speeds: Sequence[float], horizons: Sequence[float], *,
              aircraft: Optional[AircraftParameters] = None) -> Envelope:
     """Map the highest reachable altitude over speeds [ft/s] x horizons [s].
 
-    Returns an ``Envelope``: ``highest`` and ``gamma0`` of shape (len(speeds),
-    len(horizons)); for each of ``altitudes`` [ft] the shortest horizon from
-    each speed (nan: not reachable within SHORTEST_HORIZON_LIMIT s).
+    Returns an ``Envelope``: ``highest``, ``gamma0`` and ``error`` of shape
+    (len(speeds), len(horizons)), ``error`` inf in a cell whose accuracy is not
+    met or whose survey is not resolved (``reachable_band``); for each of
+    ``altitudes`` [ft] the shortest horizon from each speed (nan: not reachable
+    within SHORTEST_HORIZON_LIMIT s).
     """
     speeds, horizons = _grid('speeds', speeds), _grid('horizons', horizons)
     altitudes = (_grid('altitudes', altitudes) if np.size(altitudes) else np.empty(0))
@@ -294,7 +323,6 @@ def envelope(speeds: Sequence[float], horizons: Sequence[float], *,
     v0, tf = (a.ravel() for a in np.meshgrid(speeds, horizons, indexing='ij'))
     fields = _checked_survey(constants, np.full(v0.shape, h0), v0, np.full(v0.shape, x0), tf,
                              accuracy, lowest=False)
-    _require_met(fields['met'].all(), accuracy)
     shape = (speeds.shape[0], horizons.shape[0])
     targets, starts = (a.ravel() for a in np.meshgrid(altitudes, speeds, indexing='ij'))
     shortest = shortest_horizons(constants, targets, starts, np.full(targets.shape, h0),

@@ -20,6 +20,7 @@ class ClimbStatus(str, Enum):
     UNREACHABLE = 'unreachable'
     INACCURATE = 'inaccurate'
     NO_SUCH_CLIMB = 'no_such_climb'
+    UNRESOLVED = 'unresolved'
 
 
 MESSAGES = {
@@ -41,7 +42,23 @@ MESSAGES = {
                                 '{speed:g} ft/s with gamma(0) in [-pi/2, pi/2]: h(t_f) does not '
                                 'fall below the target on that side of the highest reachable '
                                 '~ {bound:.0f} ft (gamma(0) = {gamma0:.4f} rad)'),
+    ClimbStatus.UNRESOLVED: ('h(t_f) over gamma(0) is not resolved in [{low:.10g}, {high:.10g}] '
+                             'rad within {budget} marches: whether and where the {climb} climb '
+                             'reaches {target:.0f} ft in {horizon:g} s is not known; try a '
+                             'slightly different horizon or initial speed'),
 }
+
+
+#: The unresolved message when the exact climb has the root no grid of ``accuracy`` mode solved.
+UNSOLVED_GRIDS = ('the exact {climb} climb reaches {target:.0f} ft in {horizon:g} s at gamma(0) '
+                  '~ {low:.10g} rad, but no grid up to {nodes} steps solves it: ask with '
+                  'nodes instead of accuracy, or another scheme')
+
+
+#: The unresolved message of a negative verdict beyond the horizon whose surveys are held resolved.
+BEYOND_RESOLVED = ('the survey says {verdict} for {{target:.0f}} ft in {horizon:g} s from '
+                   '{{speed:g}} ft/s (highest seen ~ {{bound:.0f}} ft), but surveys are held '
+                   'resolved up to t_f = {resolved:g} s only: a narrower climb may reach it')
 
 
 #: The end of an unreachable message when every climb stops being valid (V <= 0).

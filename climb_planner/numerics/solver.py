@@ -19,14 +19,14 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from . import accuracy as accuracy_module, climbs
+from . import accuracy as accuracy_module, climbs, landscape, resolve
 from .guess import companion_nodes, ladder, resample, warm_start, WARM_START_RESIDUAL
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
-from .landscape import ROOT_TOLERANCE
 from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
-from .result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps, NO_VALID_CLIMB
+from .result import (BEYOND_RESOLVED, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
+                     NO_VALID_CLIMB, UNSOLVED_GRIDS)
 from .schemes import SCHEMES
 
 
@@ -37,7 +37,7 @@ class _Plan(NamedTuple):
     outcome: Outcome
     warm: bool
     coarse_iterations: int
-    bound: tuple                # (highest reachable h(t_f) [ft], its gamma(0) [rad]) or None
+    bound: tuple                # the grid's survey (``_grid_bound``) or None
     companion: tuple            # (steps, u) of the converged coarser grid, or None
     error_estimate: float
     other_climb_gamma0: float   # [rad] or None
@@ -68,7 +68,7 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     Newton's (u, outcome) when it converged on that climb (``climbs.is_climb``
     against the exact survey ``exact``); otherwise the root asked for is found
     on the grid (near the exact one, or by a survey of the grid, which also
-    gives ``bound``: (highest reachable h(t_f) [ft], its gamma(0) [rad])) and
+    gives ``bound``, see ``_grid_bound``) and
     Newton starts again from its march (shooting). When that Newton cannot
     converge and the march's residual meets residual_tolerance, the march is
     the plan. ``outcome`` None: Newton did not run.
@@ -81,7 +81,8 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     if root is None:
         grid, bound = _grid_bound(problem, nodes)
         root = grid[problem.climb]
-        status = (ClimbStatus.UNREACHABLE if not problem.target <= grid['highest'] else
+        status = (ClimbStatus.UNRESOLVED if bound[2] else
+                  ClimbStatus.UNREACHABLE if not problem.target <= grid['highest'] else
                   ClimbStatus.NO_SUCH_CLIMB if not math.isfinite(root) else None)
         if status is not None:
             return u, Outcome(status, outcome.iterations if outcome else 0, math.inf, math.inf,
@@ -94,7 +95,7 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
         # ill-conditioned where gamma passes pi/2): the march is the plan when its residual
         # meets residual_tolerance and its gamma(0), the root to ROOT_TOLERANCE, tolerance.
         residual = relative_residual(problem, shot)
-        update = ROOT_TOLERANCE / (1.0 + float(np.max(np.abs(shot[1]))))
+        update = resolve.ROOT_TOLERANCE / (1.0 + float(np.max(np.abs(shot[1]))))
         if residual <= problem.residual_tolerance and update <= problem.tolerance:
             return shot, Outcome(ClimbStatus.CONVERGED, outcome.iterations, residual, update,
                                  (residual,), -1), bound
@@ -102,9 +103,13 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
 
 
 def _grid_bound(problem, nodes):
-    """Survey the plan's grid; return (the survey, (highest h(t_f) [ft], its gamma(0) [rad]))."""
+    """Survey the plan's grid; return (the survey, bound).
+
+    bound: (highest h(t_f) [ft], its gamma(0) [rad], the survey's unresolved
+    gamma(0) interval [rad] or None).
+    """
     grid = climbs.grid_survey(problem, nodes)
-    return grid, (grid['highest'], grid['fold_gamma0'])
+    return grid, (grid['highest'], grid['fold_gamma0'], climbs.unresolved(grid))
 
 
 def _coarser(problem, u, nodes, exact, quadratic_constant):
@@ -175,6 +180,18 @@ def _checked_bound(problem, companion, bound, update, exact, quadratic_constant)
     return math.nan, iterations
 
 
+#: Most doublings of a grid whose failure the exact survey contradicts (``accuracy`` mode).
+CONTRADICTED_DOUBLINGS = 6
+#: Verdicts of a grid that ``accuracy`` mode checks against the exact survey.
+_NOT_FINAL = (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB, ClimbStatus.MAX_ITERATIONS,
+              ClimbStatus.STALLED, ClimbStatus.DIVERGED, ClimbStatus.SINGULAR)
+
+
+def _contradicted(plan, exact, problem):
+    """Tell whether the exact survey has the climb a grid's failed plan did not find."""
+    return math.isfinite(exact[problem.climb]) and not (plan.bound and plan.bound[2])
+
+
 def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exact):
     """Solve on the fewest steps whose error estimate meets ``accuracy`` (``accuracy`` module).
 
@@ -185,10 +202,20 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
     """
     nodes = problem.scheme.pilot_nodes
     plan = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact)
-    before = 0
-    for _ in range(accuracy_module.ACCURACY_ROUNDS):
+    before = rounds = doublings = 0
+    while rounds < accuracy_module.ACCURACY_ROUNDS:
+        if plan.outcome.status in _NOT_FINAL and _contradicted(plan, exact, problem):
+            # A grid too coarse for the climb: its verdict is not the exact climb's.
+            doublings += 1
+            if doublings > CONTRADICTED_DOUBLINGS or 2 * nodes > MAX_NODES:
+                break
+            before += plan.outcome.iterations + plan.coarse_iterations
+            nodes *= 2
+            plan = _plan(problem, nodes, None, [], quadratic_constant, exact)
+            continue
         if plan.outcome.status is not ClimbStatus.CONVERGED or plan.error_estimate <= accuracy:
             break
+        rounds += 1
         # Without a companion or an estimate (a grid too coarse for the climb, rk8's bound
         # unchecked): twice the steps.
         needed = (2 * nodes if plan.companion is None or math.isnan(plan.error_estimate) else
@@ -313,18 +340,31 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
     gamma = u[1] + turns if turns else u[1]
     if status is ClimbStatus.CONVERGED and accuracy and not plan.error_estimate <= accuracy:
         status = ClimbStatus.INACCURATE
-    if status is ClimbStatus.UNREACHABLE and not math.isfinite(bound[0]):
-        status_message = MESSAGES[ClimbStatus.UNREACHABLE].split(';')[0] + NO_VALID_CLIMB
-    else:
+    gap = climbs.unresolved(exact) or (bound[2] if bound else None)
+    status_message = MESSAGES[status]
+    if gap:
+        status = ClimbStatus.UNRESOLVED
         status_message = MESSAGES[status]
+    elif status in _NOT_FINAL and accuracy and _contradicted(plan, exact, problem):
+        status, gap = ClimbStatus.UNRESOLVED, (exact[problem.climb],) * 2
+        status_message = UNSOLVED_GRIDS
+    elif (status in (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB)
+          and problem.horizon > resolve.RESOLVED_HORIZON):
+        status_message = BEYOND_RESOLVED.format(verdict=status.value, horizon=problem.horizon,
+                                                resolved=resolve.RESOLVED_HORIZON)
+        status = ClimbStatus.UNRESOLVED
+    elif status is ClimbStatus.UNREACHABLE and not math.isfinite(bound[0]):
+        status_message = MESSAGES[ClimbStatus.UNREACHABLE].split(';')[0] + NO_VALID_CLIMB
     message = status_message.format(
         newton_steps=newton_steps(iterations), iterations=iterations, step=step,
         update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,
         bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan,
         nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy,
-        climb=problem.climb,
-        shortest=(reachable_from(problem) if status is ClimbStatus.UNREACHABLE else ''))
+        climb=problem.climb, low=gap[0] if gap else math.nan,
+        high=gap[1] if gap else math.nan, budget=landscape.MARCH_BUDGET,
+        shortest=(reachable_from(problem, exact) if status is ClimbStatus.UNREACHABLE
+                  else ''))
     return ClimbSolution(
         t=np.linspace(0.0, problem.horizon, u.shape[1]), h=u[0], gamma=gamma, V=u[2], x=u[3],
         converged=status is ClimbStatus.CONVERGED, status=status, message=message,
