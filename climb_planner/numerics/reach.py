@@ -116,7 +116,8 @@ def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
         fields = survey(RK8, constants, *at, nodes[pending])
         checks = [('highest', 'fold_gamma0')] + ([('lowest', 'lowest_gamma0')] if lowest else [])
         finest, bound = {}, np.zeros(pending.shape[0])
-        ok = np.isnan(fields['unresolved_low']) & (at[3] <= RESOLVED_HORIZON)
+        resolved = np.isnan(fields['unresolved_low']) & (at[3] <= RESOLVED_HORIZON)
+        ok = resolved.copy()
         for value, where in checks:
             coarse = fields[value]
             middle, fine = (final_altitudes(RK8, constants, fields[where], *at,
@@ -128,14 +129,14 @@ def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
                    | (first <= ROUNDING * scale)) & np.isfinite(fine)
             finest[value] = fine
             bound = np.maximum(bound, second)
-        store = ok | (doubling == MAX_DOUBLINGS)
+        store = ok | ~resolved | (doubling == MAX_DOUBLINGS)      # finer steps resolve no more
         for name, values in {**fields, **finest}.items():
             result.setdefault(name, np.full(count, math.nan))[pending[store]] = values[store]
         result['error'][pending[store]] = np.where(ok, bound, math.inf)[store]
         result['nodes'][pending[store]] = nodes[pending[store]]
         result['met'][pending[store]] = ok[store]
-        nodes[pending[~ok]] *= 2
-        pending = pending[~ok]
+        nodes[pending[~store]] *= 2
+        pending = pending[~store]
     return result
 
 

@@ -1,0 +1,252 @@
+"""Issue 33: every verdict right or honestly unsure, against the exact landscape.
+
+The reference is ``references.exact_landscape`` (DOP853 with its tangent on a
+dense stacked scan of gamma(0), every extremum and root refined; nothing from
+climb_planner). The rules a plan is held to:
+
+- ``converged``: its gamma[0] is nearest the reference root of the climb asked
+  for (shallow: the nearest below the fold; steep: above) among all the
+  reference's roots; in accuracy mode its true error (against DOP853 from that
+  root, the package's relative max-norm) is at most ``accuracy``; a default
+  Euler plan's true error is within 2x of its ``error_estimate``;
+- ``unreachable`` only when the exact highest is below the target (relative
+  REACH_TOLERANCE), and its message does not contradict itself;
+- ``no_such_climb`` only when the exact landscape has no root on that side;
+- ``unresolved`` is honest; anything else fails.
+
+Bands and envelope cells: |highest - exact highest| <= the claimed error (+
+rounding), or the error is inf (the cell says it could not resolve).
+"""
+
+import functools
+import math
+import re
+
+import climb_planner
+from climb_planner import envelope, reachable_band, solve_climb
+import numpy as np
+import pytest
+import references
+
+#: (scheme, accuracy): the default Euler plan and the accuracy modes.
+MODES = [('euler', 0.0), ('rk4', 1e-6), ('rk4', 1e-9), ('rk8', 1e-8)]
+CLIMBS = ('shallow', 'steep')
+REACH_TOLERANCE = 1e-6
+#: A plan's gamma[0] this far [rad] from the root it is nearest is not that climb.
+ROOT_DISTANCE = 0.05
+
+
+@functools.lru_cache(maxsize=None)
+def landscape(v0, horizon, h0, target=None):
+    """Return the exact landscape of a case (cached: several tests share one)."""
+    return references.exact_landscape(v0, horizon, h0, target=target)
+
+
+def _status(solution):
+    return getattr(solution.status, 'value', str(solution.status))
+
+
+def contradiction(message, target, horizon):
+    """Return why a negative message contradicts itself ('' when it does not)."""
+    notes = []
+    found = re.search(r'highest reachable ~ (-?[\d.]+) ft', message)
+    if found and float(found.group(1)) >= target + 1.0:
+        notes.append(f'says the highest is ~{found.group(1)} ft, above the target')
+    found = re.search(r'reachable from t_f >= ([\d.e+-]+) s', message)
+    if found and float(found.group(1)) < horizon:
+        notes.append(f'says reachable from t_f >= {found.group(1)} s, shorter than t_f')
+    return '; '.join(notes)
+
+
+def plan_verdict(solution, exact, target, v0, horizon, h0, climb, accuracy):
+    """Return '' when the plan meets the rules (module docstring), else why not."""
+    status = _status(solution)
+    above = exact['highest'] > target + REACH_TOLERANCE * (1.0 + abs(target))
+    if status == 'unresolved':
+        return ''
+    if status == 'unreachable':
+        if above:
+            return f'false unreachable: the exact highest is {exact["highest"]:.3f} ft'
+        return contradiction(solution.message, target, horizon)
+    if status == 'no_such_climb':
+        if exact[climb] is not None and above:
+            return f'false no_such_climb: the exact {climb} climb starts at {exact[climb]:.10f}'
+        return ''
+    if status != 'converged':
+        return f'status {status}: {solution.message}'
+    gamma0, roots, wanted = float(solution.gamma[0]), exact['roots'], exact[climb]
+    if not roots or wanted is None:
+        return f'converged at {gamma0:.10f}, but the exact landscape has no {climb} root'
+    nearest = min(roots, key=lambda root: abs(root - gamma0))
+    if nearest != wanted or abs(gamma0 - wanted) > ROOT_DISTANCE:
+        return (f'wrong climb: gamma(0) = {gamma0:.10f}, the exact {climb} one {wanted:.10f} '
+                f'(roots {[round(root, 10) for root in roots]}, estimate '
+                f'{solution.error_estimate:.3g})')
+    error = references.true_error(solution, references.exact_trajectory(wanted, v0, horizon, h0))
+    end = references.exact_trajectory(wanted, v0, horizon, h0)(np.array([horizon]))[0, 0]
+    uncertainty = abs(end - target) / (1.0 + np.max(np.abs(solution.h)))
+    if accuracy:
+        if not error <= accuracy * (1.0 + 1e-9) + uncertainty:
+            return (f'true error {error:.3g} > accuracy {accuracy:g} (estimate '
+                    f'{solution.error_estimate:.3g}, N = {solution.nodes})')
+        return ''
+    estimate = solution.error_estimate
+    if not (estimate > 0.0 and 0.5 <= error / estimate <= 2.0):
+        return f'true error {error:.3g} against the estimate {estimate:.3g}'
+    return ''
+
+
+def band_verdict(highest, error, exact):
+    """Return '' when a band's or cell's highest is within its claimed error (or inf)."""
+    if not math.isfinite(error):
+        return ''
+    difference = abs(highest - exact['highest'])
+    if difference <= error + 1e-9 * (1.0 + abs(exact['highest'])):
+        return ''
+    return (f'highest {highest:.3f} ft, exact {exact["highest"]:.3f} ft: off by {difference:.4g} '
+            f'with a claimed error of {error:.3g}')
+
+
+def check_plans(target, v0, horizon, h0, modes=MODES, climbs=CLIMBS):
+    """Plan every mode and climb; return the list of broken rules (with the calls)."""
+    exact = landscape(v0, horizon, h0, target)
+    broken = []
+    for climb in climbs:
+        for scheme, accuracy in modes:
+            keywords = {'accuracy': accuracy} if accuracy else {}
+            call = (f'solve_climb({target!r}, {v0!r}, {horizon!r}, initial_altitude={h0!r}, '
+                    f'climb={climb!r}, scheme={scheme!r}'
+                    + (f', accuracy={accuracy!r})' if accuracy else ')'))
+            try:
+                solution = solve_climb(target, v0, horizon, initial_altitude=h0, climb=climb,
+                                       scheme=scheme, **keywords)
+                why = plan_verdict(solution, exact, target, v0, horizon, h0, climb, accuracy)
+            except ValueError as error:
+                why = f'raised {error!r}'
+            if why:
+                broken.append(f'{call}: {why}')
+    return broken
+
+
+# The reference itself: the issue's numbers.
+
+def test_reference_reproduces_the_issue():
+    exact = landscape(1020.0, 300.0, 0.0, 100000.0)
+    assert exact['highest'] == pytest.approx(274992.0, abs=1.0)
+    assert any(abs(root - 1.2462447661) < 1e-9 for root in exact['roots'])
+    assert any(abs(root - 1.2508678794) < 1e-9 for root in exact['roots'])
+    exact = landscape(1452.9942243698665, 249.18058453918988, 27876.623105298335,
+                      -47737.24228356137)
+    assert exact['roots'][:2] == pytest.approx([1.1237466660, 1.1352118907], abs=1e-9)
+    assert landscape(838.084, 283.074, 10728.8)['highest'] == pytest.approx(221356.0, abs=1.0)
+    for v0, highest in ((540.0, 133734.0), (780.0, 204296.0), (1020.0, 274992.0)):
+        assert landscape(v0, 300.0, 0.0)['highest'] == pytest.approx(highest, abs=1.0)
+    exact = landscape(1202.3140697018223, 176.50534659144833, 11012.784198690135,
+                      -49473.5921155257)
+    assert exact['shallow'] == pytest.approx(0.9184959833, abs=1e-9)
+    exact = landscape(409.43191164754904, 180.80133201166953, 17534.03319618523,
+                      38475.79000983738)
+    assert exact['highest'] == pytest.approx(81158.0, abs=1.0)
+    assert exact['shallow'] == pytest.approx(1.3638556520, abs=1e-9)
+
+
+def test_reference_locates_a_narrow_peak():
+    """Near tan(gamma) = 1 / sin(e3) on a long horizon the fold is a log-like peak."""
+    exact = landscape(540.0, 300.0, 0.0, 133000.0)
+    left, right = exact['shallow'], exact['steep']
+    assert left < exact['fold'] < right
+    assert right - left < 1e-9                    # the peak's core: ~7e-10 rad at 133,000 ft
+    heights = [references.exact_trajectory(g0, 540.0, 300.0, 0.0)(np.array([300.0]))[0, 0]
+               for g0 in (left, exact['fold'], right)]
+    # Single marches at rtol 1e-13: slopes ~2e12 ft/rad there, so some 0.01 ft of rounding.
+    assert heights == pytest.approx([133000.0, exact['highest'], 133000.0], abs=0.05)
+
+
+# The issue's cases, as regression tests of the planner.
+
+def test_narrow_peak_is_found():
+    assert not check_plans(100000.0, 1020.0, 300.0, 0.0)
+
+
+def test_narrow_valley_is_found():
+    assert not check_plans(-47737.24228356137, 1452.9942243698665, 249.18058453918988,
+                           27876.623105298335)
+
+
+def test_the_shallow_climb_is_not_its_neighbour():
+    assert not check_plans(-49473.5921155257, 1202.3140697018223, 176.50534659144833,
+                           11012.784198690135, modes=[('rk4', 1e-9), ('euler', 0.0)],
+                           climbs=('shallow',))
+
+
+@pytest.mark.xfail(strict=True, reason='RK4 estimate 2x below its true error on few steps '
+                   '(issue 33, item 4, open)')
+def test_rk4_meets_its_accuracy_on_few_steps():
+    assert not check_plans(-49473.5921155257, 1202.3140697018223, 176.50534659144833,
+                           11012.784198690135, modes=[('rk4', 1e-6)], climbs=('shallow',))
+
+
+def test_a_pilot_grid_verdict_is_not_final():
+    assert not check_plans(38475.79000983738, 409.43191164754904, 180.80133201166953,
+                           17534.03319618523, modes=[('rk8', 1e-8)], climbs=('shallow',))
+
+
+def test_the_band_is_within_its_error():
+    band = reachable_band(838.084, 283.074, initial_altitude=10728.8)
+    assert not band_verdict(band.highest, band.error, landscape(838.084, 283.074, 10728.8))
+
+
+@pytest.mark.xfail(strict=True, reason='at a fold 1e-9 rad wide the bound misses how the '
+                   'fold moves between grids (0.04 ft against 4e-4; issue 33, open)')
+def test_the_envelope_at_300_s():
+    cells = envelope([540.0, 780.0, 1020.0], [300.0])
+    broken = [band_verdict(cells.highest[i, 0], cells.error[i, 0], landscape(v0, 300.0, 0.0))
+              for i, v0 in enumerate((540.0, 780.0, 1020.0))]
+    assert not any(broken), broken
+
+
+def test_one_unresolvable_cell_does_not_fail_the_map():
+    speeds, horizons = np.linspace(300.0, 1500.0, 6), np.linspace(5.0, 300.0, 6)
+    cells = envelope(speeds, horizons)
+    assert cells.highest.shape == (6, 6)
+
+
+# The seeded scan over the whole space the docs claim.
+
+def scan_cases(seed, count):
+    """Return (target, v0, t_f, h0, kind): in the band, near the fold, above it; long horizons."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for case in range(count):
+        v0 = float(rng.uniform(300.0, 1500.0))
+        horizon = float(rng.uniform(200.0, 300.0) if case % 3 == 2 else rng.uniform(5.0, 300.0))
+        h0 = float(rng.uniform(0.0, 40000.0))
+        exact = landscape(v0, horizon, h0)
+        low = exact['lowest'] if math.isfinite(exact['lowest']) else h0 - 60000.0
+        width = exact['highest'] - low
+        if case % 6 == 5:
+            target, kind = exact['highest'] + width * float(rng.uniform(1e-4, 0.2)), 'above'
+        elif case % 4 == 3:
+            target, kind = exact['highest'] - width * 10.0 ** float(rng.uniform(-6, -2)), 'fold'
+        elif case % 4 == 1:
+            target, kind = float(rng.uniform(low, min(h0, exact['highest']))), 'descent'
+        else:
+            target, kind = float(rng.uniform(low, exact['highest'])), 'band'
+        cases.append((target, v0, horizon, h0, kind))
+    return cases
+
+
+@pytest.mark.slow
+def test_seeded_scan_over_the_whole_space():
+    broken = []
+    for target, v0, horizon, h0, kind in scan_cases(33, 16):
+        broken += [f'[{kind}] {why}' for why in check_plans(target, v0, horizon, h0)]
+        band = reachable_band(v0, horizon, initial_altitude=h0)
+        why = band_verdict(band.highest, band.error, landscape(v0, horizon, h0))
+        if why:
+            broken.append(f'reachable_band({v0!r}, {horizon!r}, initial_altitude={h0!r}): {why}')
+    assert not broken, f'{len(broken)} broken:\n' + '\n'.join(broken)
+
+
+def test_public_names():
+    assert hasattr(climb_planner, 'solve_climb')
