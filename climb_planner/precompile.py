@@ -150,7 +150,7 @@ def _compile_landscape():
     landscape.march_path(EULER, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 4)
     landscape.survey(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0)
     landscape.roots_in(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, 1.0, 1.3, True, 1.1)
-    landscape.final_altitudes(RK8, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 2)
+    landscape.local_folds(RK8, constants, 1.3, True, 0.0, 960.0, 0.0, 40.0, 2)
 
 
 def _answer_reach():

@@ -199,8 +199,10 @@ def test_bad_input_names_the_field_and_the_rule(call, rule):
 def test_long_horizons_are_bounded_work():
     """A horizon of any length is answered (the surveys' steps are capped), or refused."""
     solution = solve_climb(35000.0, 960.0, 1e9)
-    assert not solution.converged and solution.status is ClimbStatus.UNREACHABLE
-    assert 'no gamma(0) in [-pi/2, pi/2] keeps V > 0 over the horizon' in solution.message
+    # The survey sees no valid climb, but beyond 300 s it is not held resolved.
+    assert not solution.converged and solution.status is ClimbStatus.UNRESOLVED
+    assert 'surveys are held resolved up to t_f = 300 s only' in solution.message
+    assert solution.highest_reachable == -math.inf
     with pytest.raises(ValueError, match='horizon must be at most 3600 s'):
         reachable_band(960.0, 1e6)
     with pytest.raises(ValueError, match='limit must be at most 3600 s'):

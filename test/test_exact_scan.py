@@ -179,9 +179,8 @@ def test_the_shallow_climb_is_not_its_neighbour():
                            climbs=('shallow',))
 
 
-@pytest.mark.xfail(strict=True, reason='RK4 estimate 2x below its true error on few steps '
-                   '(issue 33, item 4, open)')
 def test_rk4_meets_its_accuracy_on_few_steps():
+    # Its error falls as N^-3.4 from 12 to 96 steps: the estimate from N / 8 alone is 2x short.
     assert not check_plans(-49473.5921155257, 1202.3140697018223, 176.50534659144833,
                            11012.784198690135, modes=[('rk4', 1e-6)], climbs=('shallow',))
 
@@ -196,9 +195,8 @@ def test_the_band_is_within_its_error():
     assert not band_verdict(band.highest, band.error, landscape(838.084, 283.074, 10728.8))
 
 
-@pytest.mark.xfail(strict=True, reason='at a fold 1e-9 rad wide the bound misses how the '
-                   'fold moves between grids (0.04 ft against 4e-4; issue 33, open)')
 def test_the_envelope_at_300_s():
+    # Folds 1e-9 rad wide: each grid's own fold is compared, not H at the coarse grid's.
     cells = envelope([540.0, 780.0, 1020.0], [300.0])
     broken = [band_verdict(cells.highest[i, 0], cells.error[i, 0], landscape(v0, 300.0, 0.0))
               for i, v0 in enumerate((540.0, 780.0, 1020.0))]

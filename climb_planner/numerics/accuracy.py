@@ -11,6 +11,12 @@ plus the plan's Newton ``update`` (its distance from the discrete solution).
 - Euler and RK4: q = p, an *estimate*. Measured against shooting on the ODE
   (DOP853, rtol 1e-13), four cases: 0.955 to 1.079 times the true error for
   Euler at 777-100 001 steps and RK4 at 40-200 (``test/test_accuracy.py``).
+  RK4's few steps in ``accuracy`` mode are not always in the asymptotic range
+  (its error then falls slower than N^-4, and the estimate from N / 8 falls
+  short of the truth): the plan is solved again on N / 2 steps, the three
+  grids show the order p the error falls with (``observed_order``, at most
+  4), and the estimate is the larger of the N / 8 one and |u_N - u_{N/2}| /
+  (2^p - 1) (``solver``).
 - ``rk8``: q = 1 and M = N / 2, a *bound*: the difference from the plan on half
   its steps, true as soon as doubling the steps at least halves the error. On
   the few steps ``rk8`` is used with, its error does not yet fall as N^-8
@@ -103,6 +109,97 @@ def _relative_difference(u, coarse, at, stride, size):
             difference = max(difference, abs(value - coarse[k, j]))
         largest = max(largest, difference / (1.0 + size[k]))
     return largest
+
+
+def checked_estimate(u, companion, scheme, estimate, update, solve):
+    """Return (the estimate checked on a third grid, Newton iterations that took).
+
+    ``solve(start, steps)`` solves the plan's climb on ``steps`` from the states
+    ``start`` resampled: (states or None, iterations). For a scheme whose
+    measure is a ``bound``: the bound, or nan when its premise fails
+    (``_checked_bound``); for one with ``order_observed``: the estimate with
+    the order three grids show (``_observed_estimate``); otherwise as given.
+    """
+    if scheme.bound:
+        return _checked_bound(companion, scheme, estimate, update, solve)
+    if scheme.order_observed:
+        return _observed_estimate(u, companion, scheme, estimate, update, solve)
+    return estimate, 0
+
+
+def _checked_bound(companion, scheme, bound, update, solve):
+    """Check the premise of a ``Scheme.bound`` on a third grid; return (bound or nan, iterations).
+
+    The bound |u_N - u_{N/2}| holds when doubling the steps at least halves the
+    error; the grid of N/4 steps checks that the differences do halve:
+    |u_N - u_{N/2}| <= |u_{N/2} - u_{N/4}| / 2 (or both are rounding). nan when
+    they do not, or N/4 has no steps or does not converge.
+    """
+    coarse_nodes, coarse = companion
+    third = coarse_nodes // 2
+    if third < 1:
+        return math.nan, 0
+    u, iterations = solve(coarse, third)
+    if u is None:
+        return math.nan, iterations
+    coarser = error_estimate(coarse, (third, u), scheme, 0.0)
+    finer = bound - update
+    if finer <= 0.5 * coarser or finer <= ROUNDING_DIFFERENCE:
+        return bound, iterations
+    return math.nan, iterations
+
+
+def _observed_estimate(u, companion, scheme, estimate, update, solve):
+    """Return (the estimate checked on a middle grid, iterations): ``Scheme.order_observed``.
+
+    The plan u on N steps is solved again on K = N / 2; with the companion's M
+    steps the three grids show the order p the error falls with
+    (``observed_order``, at most the scheme's), and the estimate is the larger
+    of the plan's and ``|u_N - u_K| / (2^p - 1)``: on few steps the error falls
+    slower than N^-4, and M is too far from N to see it. The estimate stands
+    when K is not above M or does not converge, or the plan's difference is
+    rounding.
+    """
+    nodes = u.shape[1] - 1
+    coarse_nodes, _ = companion
+    middle = nodes // 2
+    if middle <= coarse_nodes or estimate - update <= ROUNDING_DIFFERENCE:
+        return estimate, 0
+    u_middle, iterations = solve(u, middle)
+    if u_middle is None:
+        return estimate, iterations
+    q = scheme.estimate_order
+    ratio, coarser_ratio = nodes / middle, middle / coarse_nodes
+    difference = error_estimate(u, (middle, u_middle), scheme, 0.0) * (ratio ** q - 1.0)
+    coarser = error_estimate(u_middle, companion, scheme, 0.0) * (coarser_ratio ** q - 1.0)
+    if not difference > ROUNDING_DIFFERENCE:
+        return estimate, iterations
+    p = observed_order(difference, coarser, ratio, coarser_ratio, q)
+    return max(estimate, difference / (ratio ** p - 1.0) + update), iterations
+
+
+def observed_order(difference, coarser_difference, ratio, coarser_ratio, order):
+    """Return the order p in [1, order] of the error that three grids' differences show.
+
+    With the error ~ C n^-p, ``difference`` = |u_N - u_M| ~ C M^-p (1 -
+    ratio^-p) and ``coarser_difference`` = |u_M - u_L| ~ C M^-p (coarser_ratio^p
+    - 1), ratio = N / M, coarser_ratio = M / L: their quotient fixes p (by
+    bisection; it grows with p). A quotient below p = 1's gives 1.
+    """
+    quotient = coarser_difference / difference
+
+    def shown(p):
+        return (coarser_ratio ** p - 1.0) / (1.0 - ratio ** -p)
+
+    if not quotient > shown(1.0):
+        return 1.0
+    if quotient >= shown(order):
+        return float(order)
+    low, high = 1.0, float(order)
+    for _ in range(50):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if shown(middle) < quotient else (low, middle)
+    return low
 
 
 def nodes_for(accuracy, nodes, estimate, scheme):

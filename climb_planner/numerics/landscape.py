@@ -42,7 +42,7 @@ import threading
 
 import numpy as np
 
-from .resolve import _read_off, _resolve, _root, SAMPLE_COUNT
+from .resolve import _local_fold, _read_off, _resolve, _root, SAMPLE_COUNT
 from .schemes import march
 from .._jit import kernel
 
@@ -62,7 +62,7 @@ _CORES = os.cpu_count() or 1
 _pool = None
 _pool_lock = threading.Lock()
 #: Modes of ``_run``, and the columns of its ``inputs``.
-SURVEY, ROOTS, FINALS = 0, 1, 2
+SURVEY, ROOTS, FINALS, FOLDS = 0, 1, 2, 3
 _H0, _V0, _X0, _D, _NODES, _TARGET, _LOW, _HIGH, _RISING, _GAMMA0 = range(10)
 _INPUTS = 10
 
@@ -74,7 +74,9 @@ def _run(mode, scheme, inputs, constants, budget, path, out):
     SURVEY: ``out[p]`` by SURVEY_FIELDS (nan where none), within ``budget``
     marches; ROOTS: ``out[p, 0]`` the root of H = target in [low, high] from
     gamma0 (``_root``); FINALS: ``out[p, :3]`` the march from gamma0, its
-    states into ``path`` when it has nodes + 1 columns. The one kernel of
+    states into ``path`` when it has nodes + 1 columns; FOLDS: ``out[p, :3]``
+    the extremum (a maximum where rising, else a minimum) found uphill from
+    gamma0 (``_local_fold``). The one kernel of
     every search: each kernel that calls ``march`` compiles it again.
     """
     capacity = budget + SAMPLE_COUNT + 2 if mode == SURVEY else 1
@@ -91,6 +93,11 @@ def _run(mode, scheme, inputs, constants, budget, path, out):
         if mode == FINALS:
             out[p, 0], out[p, 1], out[p, 2] = march(scheme, inputs[p, _GAMMA0], h0, v0, x0, d,
                                                     nodes, constants, plain, path)
+            continue
+        if mode == FOLDS:
+            out[p, 0], out[p, 1], out[p, 2] = _local_fold(
+                scheme, h0, v0, x0, d, nodes, constants, inputs[p, _GAMMA0],
+                1.0 if inputs[p, _RISING] > 0.0 else -1.0, no_path, tangent)
             continue
         if mode == ROOTS:
             out[p, 0] = _root(scheme, h0, v0, x0, d, nodes, constants, target, inputs[p, _LOW],
@@ -138,7 +145,7 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
     inputs[:, _D] = inputs[:, _D] / inputs[:, _NODES]       # the horizon column holds d
     out = np.empty((inputs.shape[0], len(SURVEY_FIELDS)))
     workers = min(_CORES, inputs.shape[0])
-    if (mode != SURVEY or workers < 2
+    if (mode not in (SURVEY, FOLDS) or workers < 2
             or float(inputs[:, _NODES].sum()) * SAMPLE_COUNT < PARALLEL_STEPS):
         _run(mode, scheme, inputs, constants, budget, path, out)
         return out, shape
@@ -186,6 +193,17 @@ def final_altitudes(scheme, constants, gamma0, h0, v0, x0, horizon, nodes):
     """Return H [ft] of the climbs from gamma(0) [rad] (arrays or scalars, broadcast)."""
     out, shape = _call(FINALS, scheme, constants, h0, v0, x0, horizon, nodes, gamma0=gamma0)
     return out[:, 0].reshape(shape)
+
+
+def local_folds(scheme, constants, gamma0, highest, h0, v0, x0, horizon, nodes):
+    """Return (gamma0 [rad], H [ft], rate [ft/s]) of the extremum found uphill from gamma0.
+
+    The highest nearby where ``highest``, else the lowest (arrays or scalars,
+    broadcast): a fold of one grid found again on another.
+    """
+    out, shape = _call(FOLDS, scheme, constants, h0, v0, x0, horizon, nodes, rising=highest,
+                       gamma0=gamma0)
+    return tuple(out[:, k].reshape(shape) for k in range(3))
 
 
 def march_path(scheme, constants, gamma0, h0, v0, x0, horizon, nodes):

@@ -17,7 +17,7 @@ import numpy as np
 
 from .climbs import PROXY_STEP
 from .inputs import check_input
-from .landscape import final_altitudes, survey
+from .landscape import local_folds, survey
 from .model import AircraftParameters, PAPER_AIRCRAFT
 from .resolve import RESOLVED_HORIZON
 from .rules import positive, real
@@ -27,6 +27,8 @@ from .schemes import RK8
 DEFAULT_ACCURACY = 1e-6
 #: Most doublings of a survey's steps.
 MAX_DOUBLINGS = 8
+#: A fold given up on when this many doublings running do not halve its change.
+STALLED_DOUBLINGS = 2
 #: A change this small relative to the scale is rounding: it meets any check.
 ROUNDING = 1e-12
 #: The longest horizon [s] a band, an envelope or a shortest-horizon search takes
@@ -99,45 +101,84 @@ def _constants(aircraft):
 def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
     """Survey exact climbs (1-D arrays) to ``accuracy``; return arrays by name.
 
-    Names: those of ``landscape.survey`` with 'highest' (and 'lowest') the 4N
-    values, plus 'error' (the bound) and 'nodes' (N); 'met' False, and 'error'
-    inf, where MAX_DOUBLINGS did not bring the error within ``accuracy`` or the
-    survey did not resolve H (``landscape``).
+    Names: those of ``landscape.survey`` on the first grid, with 'highest' (and
+    'lowest'), its gamma(0) and rate those of the 4N grid's own fold, followed
+    from the first survey's through the doublings (``landscape.local_folds``),
+    plus 'error' (the bound) and 'nodes' (N); 'met' False, and 'error' inf,
+    where MAX_DOUBLINGS did not bring the error within ``accuracy``, the
+    survey did not resolve H (``landscape``), or another fold tops the one
+    followed on the last grid (``_confirm``).
     """
     count = h0.shape[0]
     nodes = np.maximum(2, np.ceil(horizon / PROXY_STEP)).astype(np.int64)
-    result = {'error': np.full(count, math.nan), 'nodes': nodes.copy(),
-              'met': np.zeros(count, bool)}
-    pending = np.arange(count)
+    first_nodes = nodes.copy()
+    result = survey(RK8, constants, h0, v0, x0, horizon, nodes)
+    result.update({'error': np.full(count, math.nan), 'met': np.zeros(count, bool)})
+    checks = [('highest', 'fold_gamma0', 'highest_rate')] + (
+        [('lowest', 'lowest_gamma0', 'lowest_rate')] if lowest else [])
+    # The fold on the coarse grid of each doubling (the first survey's, then found again).
+    coarse = {value: result[value].copy() for value, _, _ in checks}
+    resolved = np.isnan(result['unresolved_low']) & (horizon <= RESOLVED_HORIZON)
+    pending = np.flatnonzero(resolved)
+    result['error'][~resolved] = math.inf
+    # The N-to-2N change of each climb's last doubling, and its doublings that did not halve it.
+    change, stalled = np.full(count, math.inf), np.zeros(count, np.int64)
     for doubling in range(MAX_DOUBLINGS + 1):
         if pending.shape[0] == 0:
             break
         at = (h0[pending], v0[pending], x0[pending], horizon[pending])
-        fields = survey(RK8, constants, *at, nodes[pending])
-        checks = [('highest', 'fold_gamma0')] + ([('lowest', 'lowest_gamma0')] if lowest else [])
-        finest, bound = {}, np.zeros(pending.shape[0])
-        resolved = np.isnan(fields['unresolved_low']) & (at[3] <= RESOLVED_HORIZON)
-        ok = resolved.copy()
-        for value, where in checks:
-            coarse = fields[value]
-            middle, fine = (final_altitudes(RK8, constants, fields[where], *at,
-                                            factor * nodes[pending]) for factor in (2, 4))
+        ok, bound = np.ones(pending.shape[0], bool), np.zeros(pending.shape[0])
+        largest = np.zeros(pending.shape[0])
+        for value, where, rate in checks:
+            if doubling:
+                coarse[value][pending] = local_folds(RK8, constants, result[where][pending],
+                                                     value == 'highest', *at, nodes[pending])[1]
+            # Each finer grid's own fold, found again from the coarse one's: at a narrow fold
+            # the fold moves between grids, and H at a fixed gamma(0) would drop with it.
+            (_, middle, _), (fine_gamma0, fine, fine_rate) = (
+                local_folds(RK8, constants, result[where][pending], value == 'highest', *at,
+                            factor * nodes[pending]) for factor in (2, 4))
             scale = 1.0 + np.maximum(np.abs(h0[pending]), np.abs(fine))
             with np.errstate(invalid='ignore'):         # -inf - -inf: no climb at all
-                first, second = np.abs(coarse - middle), np.abs(middle - fine)
+                first, second = np.abs(coarse[value][pending] - middle), np.abs(middle - fine)
             ok &= ((first <= accuracy * scale) & (second <= 0.5 * first + ROUNDING * scale)
                    | (first <= ROUNDING * scale)) & np.isfinite(fine)
-            finest[value] = fine
+            result[value][pending], result[where][pending] = fine, fine_gamma0
+            result[rate][pending] = fine_rate
             bound = np.maximum(bound, second)
-        store = ok | ~resolved | (doubling == MAX_DOUBLINGS)      # finer steps resolve no more
-        for name, values in {**fields, **finest}.items():
-            result.setdefault(name, np.full(count, math.nan))[pending[store]] = values[store]
+            largest = np.maximum(largest, first / scale)
+        with np.errstate(invalid='ignore'):
+            stalled[pending] = np.where(largest > 0.5 * change[pending], stalled[pending] + 1, 0)
+        change[pending] = largest
+        # Doublings that do not halve the change twice running: finer steps do not converge.
+        store = ok | (stalled[pending] >= STALLED_DOUBLINGS) | (doubling == MAX_DOUBLINGS)
         result['error'][pending[store]] = np.where(ok, bound, math.inf)[store]
-        result['nodes'][pending[store]] = nodes[pending[store]]
         result['met'][pending[store]] = ok[store]
         nodes[pending[~store]] *= 2
         pending = pending[~store]
+    _confirm(constants, h0, v0, x0, horizon, nodes, first_nodes, coarse, result, accuracy)
+    result['nodes'] = nodes
     return result
+
+
+def _confirm(constants, h0, v0, x0, horizon, nodes, first_nodes, coarse, result, accuracy):
+    """Survey again the climbs whose steps were doubled, on their last coarse grid.
+
+    The fold followed from the first survey must still be that grid's highest
+    (and lowest): where another tops it by more than ``accuracy``, 'met' is
+    False and 'error' inf.
+    """
+    again = np.flatnonzero((nodes > first_nodes) & result['met'])
+    if again.shape[0] == 0:
+        return
+    fields = survey(RK8, constants, h0[again], v0[again], x0[again], horizon[again],
+                    nodes[again])
+    scale = 1.0 + np.maximum(np.abs(h0[again]), np.abs(result['highest'][again]))
+    for value, sign in (('highest', 1.0), ('lowest', -1.0)):
+        if value in coarse:
+            topped = sign * (fields[value] - coarse[value][again]) > accuracy * scale
+            result['met'][again[topped]] = False
+            result['error'][again[topped]] = math.inf
 
 
 def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: float = 0.0,

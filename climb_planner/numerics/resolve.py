@@ -20,18 +20,20 @@ SAMPLE_SPACING = math.pi / (SAMPLE_COUNT - 1)
 RESOLUTION = 1e-10
 #: Fritsch and Carlson's bound on alpha^2 + beta^2 for a monotone cubic Hermite interpolant.
 MONOTONE_RADIUS = 9.0
-#: A monotone interval is at most this wide [rad]: each first interval is seen
-#: monotone in both halves, and a pair of extrema inside shows in one of them.
-MONOTONE_WIDTH = 0.5 * SAMPLE_SPACING * (1.0 + 1e-9)
-#: Beyond this horizon [s] monotone intervals narrow in proportion: the
-#: features of H near the unstable flight-path angle narrow as t_f grows.
-LONG_HORIZON = 200.0
+#: A monotone interval is at most this wide [rad] ...
+MONOTONE_WIDTH = SAMPLE_SPACING * (1.0 + 1e-9)
+#: ... and beyond this horizon [s] narrower in proportion (pi / 96 at 300 s): the
+#: features of H near the unstable flight-path angle narrow as t_f grows, and a
+#: pair of extrema inside an interval then shows in one of its parts.
+LONG_HORIZON = 100.0
 #: The longest horizon [s] whose surveys are held resolved (checked against an
 #: independent reference, ``test/test_exact_scan.py``); beyond it features
 #: narrower than the samples can be missed, and what rests on a survey says so.
 RESOLVED_HORIZON = 300.0
 #: An edge between valid and invalid climbs is resolved this narrow [rad].
 EDGE_WIDTH = 1e-9
+#: The first step [rad, relative to 1 + |gamma0|] of ``_local_fold``'s search uphill.
+FOLD_STEP = 1e-8
 #: A root is found to this [rad] in at most MAX_ROUNDS rounds. A bracket that
 #: closes with H - target beyond ROOT_RESIDUAL (1 + |target|) [ft] held no root.
 ROOT_TOLERANCE = 1e-12
@@ -41,7 +43,7 @@ ROOT_RESIDUAL = 1e-6
 _PENDING, _MONOTONE, _EXTREMUM, _FLAT, _EDGE = range(5)
 
 
-@kernel
+@kernel(inline=True)
 def _insert(count, after, gamma0, value, slope, rate, g, hv, sv, rv, state):
     """Insert a sample after index ``after`` of the sorted samples; return the new count.
 
@@ -57,8 +59,8 @@ def _insert(count, after, gamma0, value, slope, rate, g, hv, sv, rv, state):
 
 
 @kernel(inline=True)
-def _extremum(scheme, h0, v0, x0, d, nodes, constants, a, b, sa, sb, tolerance, marches,
-              no_path, tangent):
+def _extremum(scheme, h0, v0, x0, d, nodes, constants, a, b, ha, hb, sa, sb, ra, rb,
+              tolerance, marches, no_path, tangent):
     """Locate the zero of the slope in [a, b] (sa, sb of opposite signs) to ``tolerance`` in H.
 
     Regula falsi (Illinois), bisecting when three rounds have not halved the
@@ -66,7 +68,6 @@ def _extremum(scheme, h0, v0, x0, d, nodes, constants, a, b, sa, sb, tolerance, 
     marches made (at most ``marches``); both ends the same point when a march
     inside is not valid.
     """
-    ha = hb = ra = rb = math.nan
     wa, wb = sa, sb                         # the Illinois weights of the ends
     kept, rounds, width = 0, 0, b - a
     used = 0
@@ -98,6 +99,45 @@ def _extremum(scheme, h0, v0, x0, d, nodes, constants, a, b, sa, sb, tolerance, 
                 wa *= 0.5
             kept = -1
     return a, ha, sa, ra, b, hb, sb, rb, used
+
+
+@kernel(inline=True)
+def _local_fold(scheme, h0, v0, x0, d, nodes, constants, gamma0, sign, no_path, tangent):
+    """Return (gamma0, H, rate) of the extremum of sign H nearest ``gamma0``, uphill from it.
+
+    Steps uphill from ``gamma0`` growing fourfold from FOLD_STEP until the
+    slope turns, then ``_extremum`` in that bracket: a fold located on one
+    grid, found again on a finer one (where it has moved, by the grids' error).
+    """
+    ha, sa, ra = march(scheme, gamma0, h0, v0, x0, d, nodes, constants, tangent, no_path)
+    if not (math.isfinite(ha) and math.isfinite(sa)) or sa == 0.0:
+        return gamma0, ha, ra
+    up = 1.0 if sign * sa > 0.0 else -1.0
+    a, step = gamma0, FOLD_STEP * (1.0 + abs(gamma0))
+    for _ in range(MAX_ROUNDS):
+        b = min(max(a + up * step, -0.5 * math.pi), 0.5 * math.pi)
+        if b == a:
+            return a, ha, ra
+        hb, sb, rb = march(scheme, b, h0, v0, x0, d, nodes, constants, tangent, no_path)
+        if not (math.isfinite(hb) and math.isfinite(sb)):
+            return a, ha, ra
+        if sign * sb * up <= 0.0:
+            break
+        a, ha, sa, ra = b, hb, sb, rb
+        step *= 4.0
+    else:
+        return a, ha, ra
+    if sb == 0.0:
+        return b, hb, rb
+    tolerance = RESOLUTION * (1.0 + max(abs(h0), abs(ha)))
+    if up < 0.0:
+        a, b, ha, hb, sa, sb, ra, rb = b, a, hb, ha, sb, sa, rb, ra
+    lo, hlo, _slo, rlo, hi, hhi, _shi, rhi, _used = _extremum(
+        scheme, h0, v0, x0, d, nodes, constants, a, b, ha, hb, sa, sb, ra, rb, tolerance,
+        MAX_ROUNDS, no_path, tangent)
+    if math.isfinite(hhi) and not sign * hlo >= sign * hhi:
+        return hi, hhi, rhi
+    return lo, hlo, rlo
 
 
 @kernel(inline=True)
@@ -166,8 +206,8 @@ def _resolve(scheme, h0, v0, x0, d, nodes, constants, budget, no_path, tangent, 
             count = _insert(count, i, middle, h, s, r, g, hv, sv, rv, state)
             continue
         lo, hlo, slo, rlo, hi, hhi, shi, rhi, used = _extremum(
-            scheme, h0, v0, x0, d, nodes, constants, a, b, sv[i], sv[i + 1], tolerance,
-            budget - marches, no_path, tangent)
+            scheme, h0, v0, x0, d, nodes, constants, a, b, hv[i], hv[i + 1], sv[i], sv[i + 1],
+            rv[i], rv[i + 1], tolerance, budget - marches, no_path, tangent)
         marches += used
         if a < lo < b:
             count = _insert(count, i, lo, hlo, slo, rlo, g, hv, sv, rv, state)

@@ -44,6 +44,7 @@ class Scheme(NamedTuple):
     guess_points: int       # Lagrange points of a guess resampled between grids (``guess``)
     pilot_nodes: int        # the first grid of ``accuracy`` mode
     estimate_order: int     # q of the error estimate (``accuracy``)
+    order_observed: bool    # q no more than the order a third grid shows (``accuracy``)
     bound: bool             # the error measure is a bound from N / 2 steps, its premise
     #                         checked on N / 4; the ladder's guesses are marched, not resampled
 
@@ -53,11 +54,11 @@ SCHEMES = {scheme.name: scheme for scheme in (
     # A guess between grids: linear for Euler, cubic for RK4 (its error, O(d^4), is then
     # below the scheme's), degree 5 for rk8 (whose ladder marches instead where it can).
     Scheme('euler', EULER, 'Euler', order=1, stages=1, guess_points=2, pilot_nodes=1000,
-           estimate_order=1, bound=False),
+           estimate_order=1, order_observed=False, bound=False),
     Scheme('rk4', RK4, 'RK4', order=4, stages=4, guess_points=4, pilot_nodes=16,
-           estimate_order=4, bound=False),
+           estimate_order=4, order_observed=True, bound=False),
     Scheme('rk8', RK8, 'rk8', order=8, stages=12, guess_points=6, pilot_nodes=4,
-           estimate_order=1, bound=True))}
+           estimate_order=1, order_observed=False, bound=True))}
 
 #: ``rk8``: the 8th-order explicit Runge-Kutta method of Dormand and Prince
 #: (DOP853: Hairer, Norsett, Wanner, Solving Ordinary Differential Equations I,

@@ -149,35 +149,18 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
             companion = (coarse, u_coarse)
     estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update,
                                               outcome.size)
-    if problem.scheme.bound and companion is not None:
-        estimate, extra = _checked_bound(problem, companion, estimate, outcome.update, exact,
-                                         quadratic_constant)
+    if companion is not None:
+        def solve(start, steps):
+            solved_u, landed, iterations = _coarser(problem, start, steps, exact,
+                                                    quadratic_constant)
+            return solved_u if landed.status is ClimbStatus.CONVERGED else None, iterations
+
+        estimate, extra = accuracy_module.checked_estimate(u, companion, problem.scheme,
+                                                           estimate, outcome.update, solve)
         coarse_iterations += extra
     other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact,
                                solved[0] if solved else companion)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate, other)
-
-
-def _checked_bound(problem, companion, bound, update, exact, quadratic_constant):
-    """Check the premise of a ``Scheme.bound`` on a third grid; return (bound or nan, iterations).
-
-    The bound |u_N - u_{N/2}| holds when doubling the steps at least halves the
-    error; the grid of N/4 steps checks that the differences do halve:
-    |u_N - u_{N/2}| <= |u_{N/2} - u_{N/4}| / 2 (or both are rounding). nan when
-    they do not, or N/4 has no steps or does not converge.
-    """
-    coarse_nodes, coarse = companion
-    third = coarse_nodes // 2
-    if third < 1:
-        return math.nan, 0
-    u, outcome, iterations = _coarser(problem, coarse, third, exact, quadratic_constant)
-    if outcome.status is not ClimbStatus.CONVERGED:
-        return math.nan, iterations
-    coarser = accuracy_module.error_estimate(coarse, (third, u), problem.scheme, 0.0)
-    finer = bound - update
-    if finer <= 0.5 * coarser or finer <= accuracy_module.ROUNDING_DIFFERENCE:
-        return bound, iterations
-    return math.nan, iterations
 
 
 #: Most doublings of a grid whose failure the exact survey contradicts (``accuracy`` mode).
