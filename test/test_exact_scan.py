@@ -6,9 +6,12 @@ climb_planner). The rules a plan is held to:
 
 - ``converged``: its gamma[0] is nearest the reference root of the climb asked
   for (shallow: the nearest below the fold; steep: above) among all the
-  reference's roots; in accuracy mode its true error (against DOP853 from that
-  root, the package's relative max-norm) is at most ``accuracy``; a default
-  Euler plan's true error is within 2x of its ``error_estimate``;
+  reference's roots, or within twice its own claimed error of that root (two
+  roots closer than the plan's accuracy cannot be told apart); in accuracy
+  mode its true error (against DOP853 from that root, the package's relative
+  max-norm; the reference's own error, shown by rtol 1e-12 against 1e-13,
+  allowed) is at most ``accuracy``; a default Euler plan's true error is
+  within 2x of its ``error_estimate``;
 - ``unreachable`` only when the exact highest is below the target (relative
   REACH_TOLERANCE), and its message does not contradict itself;
 - ``no_such_climb`` only when the exact landscape has no root on that side;
@@ -78,13 +81,25 @@ def plan_verdict(solution, exact, target, v0, horizon, h0, climb, accuracy):
     if not roots or wanted is None:
         return f'converged at {gamma0:.10f}, but the exact landscape has no {climb} root'
     nearest = min(roots, key=lambda root: abs(root - gamma0))
-    if nearest != wanted or abs(gamma0 - wanted) > ROOT_DISTANCE:
+    # Within the plan's own claimed error of the climb asked for, a neighbouring root closer
+    # still cannot be told apart at the plan's accuracy (roots 3e-7 rad apart near a fold).
+    claimed = 2.0 * solution.error_estimate * (1.0 + np.max(np.abs(solution.gamma)))
+    if (nearest != wanted and not abs(gamma0 - wanted) <= claimed
+            or abs(gamma0 - wanted) > ROOT_DISTANCE):
         return (f'wrong climb: gamma(0) = {gamma0:.10f}, the exact {climb} one {wanted:.10f} '
                 f'(roots {[round(root, 10) for root in roots]}, estimate '
                 f'{solution.error_estimate:.3g})')
-    error = references.true_error(solution, references.exact_trajectory(wanted, v0, horizon, h0))
-    end = references.exact_trajectory(wanted, v0, horizon, h0)(np.array([horizon]))[0, 0]
-    uncertainty = abs(end - target) / (1.0 + np.max(np.abs(solution.h)))
+    exact_path = references.exact_trajectory(wanted, v0, horizon, h0)
+    error = references.true_error(solution, exact_path)
+    end = exact_path(np.array([horizon]))[0, 0]
+    # The reference's own error: near the unstable balance its integration error grows like
+    # e^(lambda t); rtol 1e-12 against 1e-13 shows about 7 times the 1e-13 one.
+    looser = references.exact_trajectory(wanted, v0, horizon, h0, rtol=1e-12)
+    samples = exact_path(solution.t)
+    scale = 1.0 + np.max(np.abs(samples), axis=1)
+    uncertainty = (abs(end - target) / (1.0 + np.max(np.abs(solution.h)))
+                   + 0.5 * float(np.max(np.max(np.abs(looser(solution.t) - samples), axis=1)
+                                        / scale)))
     if accuracy:
         if not error <= accuracy * (1.0 + 1e-9) + uncertainty:
             return (f'true error {error:.3g} > accuracy {accuracy:g} (estimate '
