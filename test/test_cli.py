@@ -238,6 +238,20 @@ def test_version_usage_and_help_tell_the_truth():
         assert 'required: --target-altitude TARGET_ALTITUDE' in text
 
 
+#: A negative verdict beyond the 300 s up to which surveys are held resolved.
+UNRESOLVED = ['--target-altitude', '4000000', '--initial-speed', '960', '--horizon', '400',
+              '--nodes', '2000']
+
+
+def test_an_unresolved_verdict_says_so_and_exits_1():
+    done = run('solve', *UNRESOLVED)
+    assert done.returncode == 1
+    assert done.stdout.startswith('unresolved: the survey says unreachable for 4000000 ft')
+    assert 'held resolved up to t_f = 300 s only' in done.stdout
+    summary = strict_json(run('solve', *UNRESOLVED, '--json').stdout)
+    assert summary['status'] == 'unresolved' and summary['converged'] is False
+
+
 def test_too_few_iterations_are_reported():
     done = run('solve', *PAPER_ARGS, '--nodes', '500', '--max-iterations', '1', '--tolerance',
                '1e-300')
@@ -250,7 +264,8 @@ def test_too_few_iterations_are_reported():
     [*PAPER_ARGS, '--nodes', '500', '--max-iterations', '1', '--tolerance', '1e-300'],
     [*PAPER_ARGS, '--horizon', '-3'],
     [*PAPER_ARGS, '--climb', 'steep'],
-], ids=['converged', 'unreachable', 'max_iterations', 'invalid', 'steep'])
+    UNRESOLVED,
+], ids=['converged', 'unreachable', 'max_iterations', 'invalid', 'steep', 'unresolved'])
 def test_call_and_solve_tell_the_same_truth(args, shared_node):
     """The same exit status, text, errors and JSON (every number to the last digit)."""
     def masked(text):

@@ -219,9 +219,30 @@ def test_the_envelope_at_300_s():
 
 
 def test_one_unresolvable_cell_does_not_fail_the_map():
+    # The cell (300 ft/s, 300 s) the issue names: its fold does not converge under doubling.
     speeds, horizons = np.linspace(300.0, 1500.0, 6), np.linspace(5.0, 300.0, 6)
     cells = envelope(speeds, horizons)
-    assert cells.highest.shape == (6, 6)
+    assert cells.highest.shape == (6, 6) and np.isfinite(cells.highest).all()
+    broken = [band_verdict(cells.highest[i, j], cells.error[i, j],
+                           landscape(float(speeds[i]), float(horizons[j]), 0.0))
+              for i in range(6) for j in range(6) if horizons[j] >= 240.0]
+    assert not any(broken), broken
+    assert np.isfinite(cells.error).sum() >= 30
+
+
+def test_a_survey_out_of_budget_says_unresolved(monkeypatch):
+    from climb_planner.numerics import landscape as module
+    monkeypatch.setattr(module, 'MARCH_BUDGET', 36)     # the first samples and three more
+    solution = solve_climb(35000.0, 960.0, 40.0)
+    assert solution.status.value == 'unresolved' and not solution.converged
+    low, high = (float(v) for v in re.search(r'in \[([-\d.e]+), ([-\d.e]+)\] rad within 36 '
+                                             r'marches', solution.message).groups())
+    assert -math.pi / 2 <= low < high <= math.pi / 2
+    assert solution.error_estimate != solution.error_estimate          # nan: no plan claimed
+    band = reachable_band(960.0, 40.0)
+    assert band.error == math.inf
+    cells = envelope([500.0, 960.0], [20.0, 40.0])
+    assert np.isinf(cells.error).all() and cells.highest.shape == (2, 2)
 
 
 # The seeded scan over the whole space the docs claim.
