@@ -33,7 +33,7 @@ CASES = [
 ]
 
 #: Run in each fresh process: {case: us a plan} as JSON.
-CODE = '''
+CODE = """
 import json, sys, time
 sys.path.insert(0, {tree!r})
 from climb_planner import solve_climb
@@ -51,14 +51,14 @@ for name, extra in cases:
         best = min(best, (time.perf_counter() - start) / {batch})
     out[name] = best * 1e6
 print(json.dumps(out))
-'''
+"""
 
 
 def measure(tree, batch):
     """Return {case: us a plan} measured in a fresh process on ``tree``."""
-    done = subprocess.run([sys.executable, '-c', CODE.format(tree=str(tree), cases=CASES,
-                                                            batch=batch)],
-                          capture_output=True, text=True, check=True)
+    code = CODE.format(tree=str(tree), cases=CASES, batch=batch)
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
