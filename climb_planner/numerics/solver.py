@@ -40,7 +40,7 @@ class _Plan(NamedTuple):
     bound: tuple                # the grid's survey (``_grid_bound``) or None
     companion: tuple            # (steps, u) of the converged coarser grid, or None
     error_estimate: float
-    other_climb_gamma0: float   # [rad] or None
+    coarsest: tuple             # (steps, u) of the coarsest converged grid of the climb, or None
 
 
 def _newton(problem, nodes, initial_guess, solved, quadratic_constant):
@@ -158,9 +158,8 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
         estimate, extra = accuracy_module.checked_estimate(u, companion, problem.scheme,
                                                            estimate, outcome.update, solve)
         coarse_iterations += extra
-    other = climbs.other_climb(problem, nodes, climbs.wrapped(u[1, 0]), exact,
-                               solved[0] if solved else companion)
-    return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate, other)
+    return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate,
+                 solved[0] if solved else companion)
 
 
 #: Most doublings of a grid whose failure the exact survey contradicts (``accuracy`` mode).
@@ -358,6 +357,8 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         highest_reachable=None if bound is None else bound[0],
         quadratic_constant=float(quadratic_constant[0]),
         climb=problem.climb,
-        other_climb_gamma0=plan.other_climb_gamma0 if status is ClimbStatus.CONVERGED else None,
+        other_climb_gamma0=(climbs.other_climb(problem, u.shape[1] - 1, gamma[0], exact,
+                                               plan.coarsest)
+                            if status is ClimbStatus.CONVERGED else None),
         error_estimate=(plan.error_estimate if status in (ClimbStatus.CONVERGED,
                                                           ClimbStatus.INACCURATE) else math.nan))
