@@ -7,6 +7,7 @@ the plan's own grid, shooting with the scheme's recursion written again.
 
 import functools
 import math
+import re
 
 from climb_planner import (ClimbStatus, envelope, reachable_band, shortest_horizon,
                            solve_climb)
@@ -128,12 +129,14 @@ def test_gamma0_is_reported_in_minus_pi_to_pi():
 def test_an_unreachable_plan_says_which_longer_horizon_reaches_it():
     # Newton on t_f from the plan's horizon against shortest_horizon's scan from 0: the two
     # searches share nothing but the survey, and meet where the highest altitude grows with t_f.
-    solution = solve_climb(60000.0, 960.0, 40.0)
-    assert solution.status is ClimbStatus.UNREACHABLE
-    soonest = shortest_horizon(60000.0, 960.0)
-    assert f'reachable with a horizon of {soonest.horizon:.6g} s' in solution.message
-    far = solve_climb(200000.0, 960.0, 40.0)
-    assert f'horizon of {shortest_horizon(200000.0, 960.0).horizon:.6g} s' in far.message
+    # The note rounds up to 6 digits: that horizon reaches the target.
+    for target in (60000.0, 200000.0):
+        solution = solve_climb(target, 960.0, 40.0)
+        assert solution.status is ClimbStatus.UNREACHABLE
+        shown = float(re.search(r'reachable with a horizon of ([\d.]+) s', solution.message)[1])
+        soonest = shortest_horizon(target, 960.0).horizon
+        assert soonest <= shown <= soonest * (1.0 + 1e-5)
+        assert reachable_band(960.0, shown).highest >= target
     never = solve_climb(4e6, 960.0, 40.0)
     assert math.isnan(shortest_horizon(4e6, 960.0).horizon)
     assert 'not reachable with t_f in [40, 300] s either' in never.message

@@ -42,7 +42,7 @@ from .._jit import kernel
 #: The steps for an accuracy aim at this much less than it.
 ACCURACY_AIM = 1.5
 #: Most grids ``accuracy`` mode solves after the pilot.
-ACCURACY_ROUNDS = 3
+ACCURACY_ROUNDS = 6
 #: ``rk8``'s steps grow at most this much a round (its pilot's estimate is the
 #: error of 2 steps, far from N^-8: it would ask for many more than needed).
 RK8_GROWTH = 4

@@ -20,6 +20,7 @@ the sweep-Newton, which then converges in an iteration or two.
 import math
 
 from .landscape import march_path, roots_in, survey
+from .resolve import RESOLVED_HORIZON
 from .schemes import RK8
 
 SHALLOW, STEEP = 'shallow', 'steep'
@@ -28,6 +29,9 @@ CLIMBS = (SHALLOW, STEEP)
 #: horizon beyond PROXY_STEP PROXY_MAX_NODES s gets longer steps: a coarser guide).
 PROXY_STEP = 20.0
 PROXY_MAX_NODES = 500
+#: A plan's climb is certain while its grids' gamma(0) stay within this fraction of the
+#: root's distance to the end of its monotone piece (``uncertified``).
+CERTIFIED_FRACTION = 0.25
 #: A grid of at most DIRECT_STEPS stage evaluations finds the other climb on
 #: itself; a finer one extrapolates it from its companion.
 DIRECT_STEPS = 4096
@@ -76,6 +80,28 @@ def is_climb(gamma0, exact, climb):
     """
     return (math.isfinite(exact[climb])
             and exact[climb + '_low'] < gamma0 < exact[climb + '_high'])
+
+
+def uncertified(problem, u, companion, exact):
+    """Return (shift, margin) [rad] when the plan's climb is not certain, else None.
+
+    shift: how far the plan's gamma(0) (or its companion's) lies from the exact
+    root; margin: the root's distance to the nearer end of its monotone piece
+    (the fold, an extremum, or an edge). Beyond CERTIFIED_FRACTION of the
+    margin for the plan, or the margin for its companion, the grids move the
+    climb across a good part of its piece: near a fold narrower than the
+    grids' error, which climb the plan is and its error estimate are not
+    known.
+    """
+    root = exact[problem.climb]
+    if not math.isfinite(root) or problem.horizon > RESOLVED_HORIZON:
+        return None     # beyond it the survey does not claim its roots (``resolve``)
+    margin = min(root - exact[problem.climb + '_low'], exact[problem.climb + '_high'] - root)
+    shift = abs(wrapped(u[1, 0]) - root)
+    coarse = abs(wrapped(companion[1][1, 0]) - root) if companion is not None else 0.0
+    if shift <= CERTIFIED_FRACTION * margin and coarse < margin:
+        return None
+    return max(shift, coarse), margin
 
 
 def shoot(problem, nodes, gamma0):

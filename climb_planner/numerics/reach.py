@@ -1,13 +1,8 @@
 """What a climb can reach: the band of final altitudes, the shortest horizon, envelope maps.
 
 All against the exact climb (the ODE), to a relative ``accuracy`` (the plan's
-measure: an error in h [ft] over 1 + max(|h0|, |h|)), by ``rk8`` marches
-(``landscape``). A survey starts on steps of at most ``climbs.PROXY_STEP`` s
-and doubles them until, at the fold, the altitude on N steps, 2N and 4N
-steps shows both that the error falls (the 2N-to-4N change is at most half the
-N-to-2N one: doubling the steps at least halves the error) and that the
-N-to-2N change meets ``accuracy``; the value reported is the 4N one, whose
-error the 2N-to-4N change then bounds.
+measure: an error in h [ft] over 1 + max(|h0|, |h|)), by surveys of ``rk8``
+marches whose steps double until the fold converges (``checked``).
 """
 
 import math
@@ -15,22 +10,16 @@ from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from .climbs import PROXY_STEP
+from .checked import checked_survey
 from .inputs import check_input
-from .landscape import local_folds, survey
 from .model import AircraftParameters, PAPER_AIRCRAFT
 from .resolve import RESOLVED_HORIZON
 from .rules import positive, real
-from .schemes import RK8
 
 #: Default relative accuracy of the band, the shortest horizon and envelopes.
 DEFAULT_ACCURACY = 1e-6
-#: Most doublings of a survey's steps.
-MAX_DOUBLINGS = 8
-#: A fold given up on when this many doublings running do not halve its change.
-STALLED_DOUBLINGS = 2
-#: A change this small relative to the scale is rounding: it meets any check.
-ROUNDING = 1e-12
+#: Most doublings of each survey behind an unreachable plan's note (``reachable_from``).
+NOTE_DOUBLINGS = 3
 #: The longest horizon [s] a band, an envelope or a shortest-horizon search takes
 #: (its surveys' steps grow with it).
 MAX_HORIZON = 3600.0
@@ -98,101 +87,18 @@ def _constants(aircraft):
     return aircraft.kernel_constants()
 
 
-def _checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest):
-    """Survey exact climbs (1-D arrays) to ``accuracy``; return arrays by name.
-
-    Names: those of ``landscape.survey`` on the first grid, with 'highest' (and
-    'lowest'), its gamma(0) and rate those of the 4N grid's own fold, followed
-    from the first survey's through the doublings (``landscape.local_folds``),
-    plus 'error' (the bound) and 'nodes' (N); 'met' False, and 'error' inf,
-    where MAX_DOUBLINGS did not bring the error within ``accuracy``, the
-    survey did not resolve H (``landscape``), or another fold tops the one
-    followed on the last grid (``_confirm``).
-    """
-    count = h0.shape[0]
-    nodes = np.maximum(2, np.ceil(horizon / PROXY_STEP)).astype(np.int64)
-    first_nodes = nodes.copy()
-    result = survey(RK8, constants, h0, v0, x0, horizon, nodes)
-    result.update({'error': np.full(count, math.nan), 'met': np.zeros(count, bool)})
-    checks = [('highest', 'fold_gamma0', 'highest_rate')] + (
-        [('lowest', 'lowest_gamma0', 'lowest_rate')] if lowest else [])
-    # The fold on the coarse grid of each doubling (the first survey's, then found again).
-    coarse = {value: result[value].copy() for value, _, _ in checks}
-    resolved = np.isnan(result['unresolved_low']) & (horizon <= RESOLVED_HORIZON)
-    pending = np.flatnonzero(resolved)
-    result['error'][~resolved] = math.inf
-    # The N-to-2N change of each climb's last doubling, and its doublings that did not halve it.
-    change, stalled = np.full(count, math.inf), np.zeros(count, np.int64)
-    for doubling in range(MAX_DOUBLINGS + 1):
-        if pending.shape[0] == 0:
-            break
-        at = (h0[pending], v0[pending], x0[pending], horizon[pending])
-        ok, bound = np.ones(pending.shape[0], bool), np.zeros(pending.shape[0])
-        largest = np.zeros(pending.shape[0])
-        for value, where, rate in checks:
-            if doubling:
-                coarse[value][pending] = local_folds(RK8, constants, result[where][pending],
-                                                     value == 'highest', *at, nodes[pending])[1]
-            # Each finer grid's own fold, found again from the coarse one's: at a narrow fold
-            # the fold moves between grids, and H at a fixed gamma(0) would drop with it.
-            (_, middle, _), (fine_gamma0, fine, fine_rate) = (
-                local_folds(RK8, constants, result[where][pending], value == 'highest', *at,
-                            factor * nodes[pending]) for factor in (2, 4))
-            scale = 1.0 + np.maximum(np.abs(h0[pending]), np.abs(fine))
-            with np.errstate(invalid='ignore'):         # -inf - -inf: no climb at all
-                first, second = np.abs(coarse[value][pending] - middle), np.abs(middle - fine)
-            ok &= ((first <= accuracy * scale) & (second <= 0.5 * first + ROUNDING * scale)
-                   | (first <= ROUNDING * scale)) & np.isfinite(fine)
-            result[value][pending], result[where][pending] = fine, fine_gamma0
-            result[rate][pending] = fine_rate
-            bound = np.maximum(bound, second)
-            largest = np.maximum(largest, first / scale)
-        with np.errstate(invalid='ignore'):
-            stalled[pending] = np.where(largest > 0.5 * change[pending], stalled[pending] + 1, 0)
-        change[pending] = largest
-        # Doublings that do not halve the change twice running: finer steps do not converge.
-        store = ok | (stalled[pending] >= STALLED_DOUBLINGS) | (doubling == MAX_DOUBLINGS)
-        result['error'][pending[store]] = np.where(ok, bound, math.inf)[store]
-        result['met'][pending[store]] = ok[store]
-        nodes[pending[~store]] *= 2
-        pending = pending[~store]
-    _confirm(constants, h0, v0, x0, horizon, nodes, first_nodes, coarse, result, accuracy)
-    result['nodes'] = nodes
-    return result
-
-
-def _confirm(constants, h0, v0, x0, horizon, nodes, first_nodes, coarse, result, accuracy):
-    """Survey again the climbs whose steps were doubled, on their last coarse grid.
-
-    The fold followed from the first survey must still be that grid's highest
-    (and lowest): where another tops it by more than ``accuracy``, 'met' is
-    False and 'error' inf.
-    """
-    again = np.flatnonzero((nodes > first_nodes) & result['met'])
-    if again.shape[0] == 0:
-        return
-    fields = survey(RK8, constants, h0[again], v0[again], x0[again], horizon[again],
-                    nodes[again])
-    scale = 1.0 + np.maximum(np.abs(h0[again]), np.abs(result['highest'][again]))
-    for value, sign in (('highest', 1.0), ('lowest', -1.0)):
-        if value in coarse:
-            topped = sign * (fields[value] - coarse[value][again]) > accuracy * scale
-            result['met'][again[topped]] = False
-            result['error'][again[topped]] = math.inf
-
-
 def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: float = 0.0,
                    initial_x: float = 0.0, accuracy: float = DEFAULT_ACCURACY,
                    aircraft: Optional[AircraftParameters] = None) -> Band:
     """Return the ``Band`` of final altitudes [ft] reachable in ``horizon`` [s] from V0 [ft/s].
 
-    ``error`` is inf when the accuracy is not met within MAX_DOUBLINGS doublings
+    ``error`` is inf when the accuracy is not met within ``checked.MAX_DOUBLINGS`` doublings
     of the steps, or the survey of h(t_f) over gamma(0) is not resolved
     (``landscape``; beyond RESOLVED_HORIZON s it is not held resolved): the
     band is then not known. Raises ValueError on invalid
     input (the field and its rule).
     """
-    fields = _checked_survey(
+    fields = checked_survey(
         _constants(aircraft), *(np.array([value]) for value in (
             check_input('initial_altitude', initial_altitude),
             check_input('initial_speed', initial_speed), check_input('initial_x', initial_x),
@@ -217,8 +123,8 @@ def _horizon_search(constants, targets, h0, v0, x0, accuracy, low, high):
         if pending.shape[0] == 0:
             break
         at = t[pending]
-        fields = _checked_survey(constants, h0[pending], v0[pending], x0[pending], at, accuracy,
-                                 lowest=bool((~climbing[pending]).any()))
+        fields = checked_survey(constants, h0[pending], v0[pending], x0[pending], at, accuracy,
+                                lowest=bool((~climbing[pending]).any()))
         up = climbing[pending]
         value = np.where(up, fields['highest'], fields['lowest'])
         rate = np.where(up, fields['highest_rate'], fields['lowest_rate'])
@@ -257,8 +163,8 @@ def shortest_horizons(constants, targets, v0, h0, x0, accuracy, limit=SHORTEST_H
         grid = steps[first:first + SCAN_CHUNK]
         index = np.repeat(pending, grid.shape[0])
         at = np.tile(grid, pending.shape[0])
-        fields = _checked_survey(constants, h0[index], v0[index], x0[index], at, accuracy,
-                                 lowest=bool((targets[pending] < h0[pending]).any()))
+        fields = checked_survey(constants, h0[index], v0[index], x0[index], at, accuracy,
+                                lowest=bool((targets[pending] < h0[pending]).any()))
         up = targets[index] >= h0[index]
         within = np.where(up, fields['highest'] >= targets[index],
                           fields['lowest'] <= targets[index]).reshape(pending.shape[0], -1)
@@ -301,8 +207,11 @@ def reachable_from(problem, exact):
     Newton's method on t_f from the plan's own horizon, whose exact survey
     ``exact`` gives the highest (for a descent: the lowest) altitude and its
     rate dH/dt_f, safeguarded by the bracket it builds; each step is one
-    checked survey, so the note costs a few surveys. It looks up to
-    RESOLVED_HORIZON s (``landscape``) and says so when that is not enough.
+    checked survey of at most NOTE_DOUBLINGS doublings, so the note costs a
+    few surveys. It looks up to RESOLVED_HORIZON s (``resolve``) and says so
+    when that is not enough, or when a horizon on the way is not known to
+    DEFAULT_ACCURACY. The horizon is printed rounded up (a horizon rounded
+    down can fall short of the target).
     """
     limit = min(SHORTEST_HORIZON_LIMIT, RESOLVED_HORIZON)
     if problem.horizon >= limit:
@@ -325,11 +234,15 @@ def reachable_from(problem, exact):
         if not (following > low and (math.isnan(high) or following < high)):
             following = 0.5 * (low + high) if math.isfinite(high) else low + HORIZON_SPACING
         t = min(following, limit)
-        fields = _checked_survey(problem.constants, *(np.array([v]) for v in (
+        fields = checked_survey(problem.constants, *(np.array([v]) for v in (
             problem.altitude, problem.speed, problem.x0, t)), DEFAULT_ACCURACY,
-            lowest=not climbing)
+            lowest=not climbing, doublings=NOTE_DOUBLINGS)
+        if not fields['met'][0]:
+            return (f'which longer horizon reaches it is not known: at t_f = {t:.6g} s h(t_f) '
+                    'over gamma(0) is not resolved')
         value, rate = float(fields[key][0]), float(fields[key + '_rate'][0])
-    return f'reachable with a horizon of {high:.6g} s'
+    digits = 10.0 ** (5 - math.floor(math.log10(high)))
+    return f'reachable with a horizon of {math.ceil(high * digits) / digits:.6g} s'
 
 
 def _grid(name, values):
@@ -363,8 +276,8 @@ def envelope(speeds: Sequence[float], horizons: Sequence[float], *,
     accuracy = _accuracy(accuracy)
     constants = _constants(aircraft)
     v0, tf = (a.ravel() for a in np.meshgrid(speeds, horizons, indexing='ij'))
-    fields = _checked_survey(constants, np.full(v0.shape, h0), v0, np.full(v0.shape, x0), tf,
-                             accuracy, lowest=False)
+    fields = checked_survey(constants, np.full(v0.shape, h0), v0, np.full(v0.shape, x0), tf,
+                            accuracy, lowest=False)
     shape = (speeds.shape[0], horizons.shape[0])
     targets, starts = (a.ravel() for a in np.meshgrid(altitudes, speeds, indexing='ij'))
     shortest = shortest_horizons(constants, targets, starts, np.full(targets.shape, h0),

@@ -55,6 +55,14 @@ UNSOLVED_GRIDS = ('the exact {climb} climb reaches {target:.0f} ft in {horizon:g
                   'nodes instead of accuracy, or another scheme')
 
 
+#: The unresolved message of a plan whose gamma(0) moves between its grids by more than
+#: a fraction of its distance to the fold or the next root (``climbs.uncertified``).
+UNCERTIFIED = ('the {climb} climb to {target:.0f} ft in {horizon:g} s starts within {high:.2g} '
+               'rad of a fold or another root, and its gamma(0) moves {low:.2g} rad between the '
+               'grids of this plan ({nodes} steps): neither which climb it is nor its error is '
+               'certain; try scheme rk8 with accuracy')
+
+
 #: The unresolved message of a negative verdict beyond the horizon whose surveys are held resolved.
 BEYOND_RESOLVED = ('the survey says {verdict} for {{target:.0f}} ft in {horizon:g} s from '
                    '{{speed:g}} ft/s (highest seen ~ {{bound:.0f}} ft), but surveys are held '

@@ -26,7 +26,7 @@ from .model import AircraftParameters, PAPER_AIRCRAFT
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
 from .result import (BEYOND_RESOLVED, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
-                     NO_VALID_CLIMB, UNSOLVED_GRIDS)
+                     NO_VALID_CLIMB, UNCERTIFIED, UNSOLVED_GRIDS)
 from .schemes import SCHEMES
 
 
@@ -41,6 +41,7 @@ class _Plan(NamedTuple):
     companion: tuple            # (steps, u) of the converged coarser grid, or None
     error_estimate: float
     coarsest: tuple             # (steps, u) of the coarsest converged grid of the climb, or None
+    uncertified: tuple          # ``climbs.uncertified``: (shift, margin) [rad] or None
 
 
 def _newton(problem, nodes, initial_guess, solved, quadratic_constant):
@@ -136,7 +137,7 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
     if outcome.status is not ClimbStatus.CONVERGED:
         if bound is None:
             _, bound = _grid_bound(problem, nodes)
-        return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None)
+        return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None, None)
     companion = solved[-1] if solved else None
     # A warm start, a ladder that failed or a shot: solve the companion from the plan (on
     # half the steps if N / 8 fails too).
@@ -159,14 +160,26 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
                                                            estimate, outcome.update, solve)
         coarse_iterations += extra
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate,
-                 solved[0] if solved else companion)
+                 solved[0] if solved else companion,
+                 climbs.uncertified(problem, u, companion, exact))
 
 
 #: Most doublings of a grid whose failure the exact survey contradicts (``accuracy`` mode).
 CONTRADICTED_DOUBLINGS = 6
+#: An estimate (not a bound) meets an accuracy with this factor to spare.
+ESTIMATE_MARGIN = 1.25
 #: Verdicts of a grid that ``accuracy`` mode checks against the exact survey.
 _NOT_FINAL = (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB, ClimbStatus.MAX_ITERATIONS,
               ClimbStatus.STALLED, ClimbStatus.DIVERGED, ClimbStatus.SINGULAR)
+
+
+def _meets(plan, accuracy, scheme):
+    """Tell whether the plan's error measure meets ``accuracy``.
+
+    A bound as it is; an estimate with ESTIMATE_MARGIN to spare (it is 0.95 to
+    1.1 times the true error).
+    """
+    return plan.error_estimate * (1.0 if scheme.bound else ESTIMATE_MARGIN) <= accuracy
 
 
 def _contradicted(plan, exact, problem):
@@ -195,14 +208,18 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
             nodes *= 2
             plan = _plan(problem, nodes, None, [], quadratic_constant, exact)
             continue
-        if plan.outcome.status is not ClimbStatus.CONVERGED or plan.error_estimate <= accuracy:
+        if plan.outcome.status is not ClimbStatus.CONVERGED or (
+                _meets(plan, accuracy, problem.scheme) and not plan.uncertified):
             break
         rounds += 1
         # Without a companion or an estimate (a grid too coarse for the climb, rk8's bound
         # unchecked): twice the steps.
-        needed = (2 * nodes if plan.companion is None or math.isnan(plan.error_estimate) else
+        needed = (2 * nodes if plan.companion is None or math.isnan(plan.error_estimate)
+                  or plan.uncertified else
                   accuracy_module.nodes_for(accuracy, nodes, plan.error_estimate,
                                             problem.scheme))
+        if needed > MAX_NODES and rounds > 1:
+            break       # a later grid's estimate: the plan says inaccurate, with its estimate
         if needed > MAX_NODES:
             raise ValueError(
                 f'accuracy must be met within MAX_NODES = {MAX_NODES} steps: {accuracy:g} needs '
@@ -320,13 +337,16 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         plan.u, plan.outcome, plan.bound)
     turns = climbs.wrapped(u[1, 0]) - u[1, 0]
     gamma = u[1] + turns if turns else u[1]
-    if status is ClimbStatus.CONVERGED and accuracy and not plan.error_estimate <= accuracy:
+    if status is ClimbStatus.CONVERGED and accuracy and not _meets(plan, accuracy, problem.scheme):
         status = ClimbStatus.INACCURATE
     gap = climbs.unresolved(exact) or (bound[2] if bound else None)
     status_message = MESSAGES[status]
     if gap:
         status = ClimbStatus.UNRESOLVED
         status_message = MESSAGES[status]
+    elif status in (ClimbStatus.CONVERGED, ClimbStatus.INACCURATE) and plan.uncertified:
+        status, status_message = ClimbStatus.UNRESOLVED, UNCERTIFIED
+        gap = plan.uncertified
     elif status in _NOT_FINAL and accuracy and _contradicted(plan, exact, problem):
         status, gap = ClimbStatus.UNRESOLVED, (exact[problem.climb],) * 2
         status_message = UNSOLVED_GRIDS
