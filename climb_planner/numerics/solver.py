@@ -294,10 +294,14 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         ``converged`` False with a ``status`` and ``message`` when Newton does
         not converge, meets a singular sweep, diverges or stalls, the target
         is above the highest altitude any gamma(0) reaches ('unreachable'; the
-        message says from which horizon it is reachable), the climb asked for
-        does not exist ('no_such_climb'), or ``accuracy`` is not met
-        ('inaccurate'). gamma is shifted by a multiple of 2 pi so that
-        gamma(0) is in (-pi, pi].
+        message says which longer horizon reaches it), the climb asked for
+        does not exist ('no_such_climb'), ``accuracy`` is not met
+        ('inaccurate'), or the answer is not certain ('unresolved': the
+        survey of h(t_f) over gamma(0) is not resolved within its budget, a
+        negative verdict lies beyond the 300 s up to which surveys are held
+        resolved, or the plan's grids move its gamma(0) across a good part of
+        its root's monotone piece; the message says which). gamma is shifted
+        by a multiple of 2 pi so that gamma(0) is in (-pi, pi].
 
     Raises
     ------
