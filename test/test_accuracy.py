@@ -123,7 +123,8 @@ def test_an_accuracy_not_met_in_its_rounds_is_reported_inaccurate(monkeypatch):
     assert solution.nodes == SCHEMES['euler'].pilot_nodes
     assert solution.error_estimate > 1e-5
     assert solution.message == (f'converged on {solution.nodes} steps, but the error estimate '
-                                f'{solution.error_estimate:.3g} does not meet accuracy 1e-05')
+                                f'{solution.error_estimate:.3g} does not meet accuracy 1e-05 (an '
+                                'estimate: at most 8e-06, to spare)')
 
 
 def test_rk8_bound_is_checked_on_a_third_grid():

@@ -37,7 +37,7 @@ MESSAGES = {
                               '{speed:g} ft/s; highest reachable ~ {bound:.0f} ft '
                               '(gamma(0) = {gamma0:.4f} rad); {shortest}'),
     ClimbStatus.INACCURATE: ('converged on {nodes} steps, but the error estimate '
-                             '{error_estimate:.3g} does not meet accuracy {accuracy:g}'),
+                             '{error_estimate:.3g} does not meet accuracy {accuracy:g}{spare}'),
     ClimbStatus.NO_SUCH_CLIMB: ('no {climb} climb reaches {target:.0f} ft in {horizon:g} s from '
                                 '{speed:g} ft/s with gamma(0) in [-pi/2, pi/2]: h(t_f) does not '
                                 'fall below the target on that side of the highest reachable '

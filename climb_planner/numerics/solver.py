@@ -176,8 +176,8 @@ _NOT_FINAL = (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB, ClimbStatus.MA
 def _meets(plan, accuracy, scheme):
     """Tell whether the plan's error measure meets ``accuracy``.
 
-    A bound as it is; an estimate with ESTIMATE_MARGIN to spare (it is 0.95 to
-    1.1 times the true error).
+    A bound as it is; an estimate, which can fall short of the true error,
+    with ESTIMATE_MARGIN to spare.
     """
     return plan.error_estimate * (1.0 if scheme.bound else ESTIMATE_MARGIN) <= accuracy
 
@@ -368,6 +368,8 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan,
         nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy,
         climb=problem.climb, low=gap[0] if gap else math.nan,
+        spare='' if problem.scheme.bound else
+        f' (an estimate: at most {accuracy / ESTIMATE_MARGIN:g}, to spare)',
         high=gap[1] if gap else math.nan, budget=landscape.MARCH_BUDGET,
         shortest=(reachable_from(problem, exact) if status is ClimbStatus.UNREACHABLE
                   else ''))
