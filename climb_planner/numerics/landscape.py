@@ -7,32 +7,17 @@ kernels here search that function, for many climbs in one call (arrays of
 starts, steps and step counts; no Python per climb).
 
 The *survey* resolves H over gamma(0) in [-pi/2, pi/2] the way Chebfun
-resolves a function before reading off its roots: it samples H with its slope
-at SAMPLE_COUNT points, then refines every interval between neighbouring
-samples until each is one of
-
-- *monotone*: the cubic Hermite interpolant of its ends' values and slopes is
-  monotone (Fritsch and Carlson: alpha, beta >= 0 and alpha^2 + beta^2 <= 9,
-  with alpha, beta the end slopes over the secant's), so the samples show no
-  hidden extremum; a narrow peak or valley shows as end slopes out of
-  proportion to the secant (H rises like -log|gamma0 - gamma_e| towards the
-  peak near tan(gamma) = 1 / sin(e3)), and the interval is halved;
-- *an extremum*: the slope changes sign across it and it is narrower than
-  the resolution allows (|slope| width <= the resolution in H): the zero of the
-  slope is located by regula falsi (Illinois, with bisection whenever it
-  stalls) and its bracket's ends become samples;
-- *flat* (H and slope times width within the resolution), or *an edge*
-  between a climb that stays valid and one that does not (V <= 0: H = -inf),
-  bisected down to EDGE_WIDTH [rad] or the resolution.
-
-The resolution in H is RESOLUTION (1 + scale) [ft], scale the largest |H| of
-the first samples or |h0|. The highest and lowest H are then those of the
-samples (within the resolution), and every sign change of H - target between
-neighbouring samples brackets exactly one root (``_root``): the *shallow*
-climb is the one nearest below the fold (the highest H's gamma(0)), the
-*steep* one the nearest above, each reported with its monotone piece (the run
-of monotone intervals around it). A survey that would take more than its
-budget of marches stops and reports its first unresolved interval instead.
+resolves a function before reading off its roots (``resolve``): it samples H
+with its slope, and refines every interval between neighbouring samples until
+each is monotone (its cubic Hermite interpolant monotone by Fritsch and
+Carlson's test, and the interval at most MONOTONE_WIDTH wide, narrower beyond
+LONG_HORIZON: a narrow peak or valley shows as end slopes out of proportion
+to the secant, or in one of an interval's parts), a located extremum, flat,
+or an edge with climbs that stop being valid (V <= 0: H = -inf). The highest
+and lowest H, and the roots of H = target nearest below (the *shallow* climb)
+and above (the *steep* one) the fold, each with its monotone piece, are then
+read off the samples. A survey that would take more than its budget of
+marches reports its first unresolved interval instead.
 """
 
 from concurrent.futures import ThreadPoolExecutor

@@ -3,9 +3,9 @@
 The kernels ``landscape`` runs for every climb of a survey: ``_resolve``
 samples H and its slope (tangent marches) and refines until every interval
 between neighbouring samples is monotone, a located extremum, flat or an edge
-(``landscape``'s docstring); ``_read_off`` reads the fold, the lowest H and
-the roots nearest the fold, with their monotone pieces, off the samples;
-``_root`` finds a root of H = target inside a bracket.
+(``landscape``; docs/method.md, "The survey, resolved"); ``_read_off`` reads
+the fold, the lowest H and the roots nearest the fold, with their monotone
+pieces, off the samples; ``_root`` finds a root of H = target inside a bracket.
 """
 
 import math
