@@ -270,10 +270,15 @@ def report(summary_, solution, args):
     return EXIT_CONVERGED
 
 
+def _say(line):
+    """Print a progress line (the kernels compiling) on stderr: stdout is the answer's."""
+    print(line, file=sys.stderr, flush=True)
+
+
 def _solve(args):
     keywords = problem_arguments(args)
     aircraft = aircraft_argument(args.aircraft)
-    precompile()        # load the kernels first: the solve time reported is the solve's
+    precompile(log=_say)    # load the kernels first: the solve time reported is the solve's
     try:
         solution = solve_climb(**keywords, aircraft=aircraft)
     except ValueError as error:
@@ -302,7 +307,7 @@ def _call(args):
 def _answer(compute, args):
     """Run a feasibility question on the paper's aircraft or ``--aircraft``'s."""
     aircraft = aircraft_argument(args.aircraft)
-    precompile()
+    precompile(log=_say)
     try:
         return compute(args, aircraft)
     except ValueError as error:

@@ -1,203 +1,213 @@
-"""Compile, or load from the cache, every kernel a solve or a published plan can reach.
+"""Compile, or load from the cache, every kernel any request can reach.
 
-``python -m climb_planner.precompile`` does it once, e.g. as a step of a
-container image build (the cache then ships in the image; see ``_jit``). The
-node calls ``precompile()`` before it says ``ready``, so no request ever waits
-for the compiler.
+The kernels are declared once, in ``KERNELS``: every kernel numba compiles on
+its own (those ``kernel(inline=True)`` makes part of their callers have no
+entry), its signatures and its rough compile time. Everything else follows from
+that table: the callees of a kernel (``callees``, read from its code), the order
+of the compile (a kernel after its callees, whose machine code it then loads
+from the cache), and how two processes share a compile (``schedule``).
 
-Every kernel has one specialisation (its arguments are always arrays of the
-same kinds, floats and ints; ``rk8_step`` has two, for its literal flag);
-``precompile`` reaches all of them by running tiny solves down every path (every
-scheme, the coarse-grid ladder, a warm start, a steep climb and an unreachable
-target: the surveys of ``landscape``), the feasibility answers (``reach``) and
-writing a tiny ~/path. With an empty cache a second process compiles the model,
-then the steps' kernels, then the error estimate, the interpolation of the
-guesses and the marches and searches of ``landscape``, while this one compiles
-the sweep's forward step, the straight-line guess and the ~/path poses' kernels,
-then Euler's passes (the model cached), the other passes (the steps cached), the
-back-substitution and Newton, then runs the solves (the rest cached): each loads
-the other's work from the cache, no kernel is compiled twice, and the two take
-about as long. When the cache is complete (a marker file) it only loads. The
-helper runs in a session of its own (a terminal's Ctrl-C reaches the node only)
-and ends when this process does, however it ends; ``stop_helper`` ends it at
-once.
+The package's build runs this (``setup.py``, with ``CLIMB_PLANNER_BUILD_KERNELS``
+set: the cache goes beside the installed package, see ``_jit``), so an install
+starts by loading. ``python -m climb_planner.precompile`` does the same into the
+user cache, e.g. after editing the sources. The node calls ``precompile()``
+before it says ``ready``, so no request ever waits for the compiler; where the
+cache is not complete for this CPU, it first logs one line saying what is
+compiled, where to and about how long it takes.
+
+With an incomplete cache and more than one core, a helper process compiles a
+share of the table (``schedule``: each kernel goes to the process that can
+start it first, by the rough times) and the two tell each other, a line on a
+pipe each, which kernel is in the cache, so that each waits for the callees
+the other compiles and no kernel is compiled twice. The helper runs in a
+session of its own (a terminal's Ctrl-C reaches the node only) and ends when
+this process does, however it ends; ``stop_helper`` ends it at once.
 """
 
 import os
 import subprocess
 import sys
 import time
+import types
 
-import numpy as np
-
+from . import _jit
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
-from .numerics import accuracy, landscape, newton, reach, schemes
-from .numerics.guess import resample, straight_line_guess
-from .numerics.inputs import Problem
-from .numerics.model import PAPER_AIRCRAFT, rhs_and_jacobian
-from .numerics.schemes import EULER, prolong_rk8, RK4, RK8, rk8_step, SCHEMES, STEP_SCRATCH
-from .numerics.solver import solve_climb
-from .numerics.sweep import back_substitute, forward_step
-from .ros import cdr, poses
 
-#: Written in the cache folder once every kernel is in it.
-COMPLETE_MARKER = 'complete'
-#: Printed by the helper process when the model's kernels, the steps', then the
-#: rest, are in the cache.
-_MODEL_DONE = 'model compiled'
-_STEPS_DONE = 'steps compiled'
-_LANDSCAPE_DONE = 'landscape compiled'
+#: The signatures of Newton's passes (``newton``): a plan, its step, the constants,
+#: h0, V0, x0, the sweep's m and z, the residual and the sizes.
+_PASS = 'f8[:, ::1], f8, f8[::1], f8, f8, f8, f8[:, ::1], f8[:, ::1], f8[::1], f8[::1]'
+#: rk8's step (``schemes``), for a literal linearise flag.
+_RK8_STEP = 'f8[::1], f8, f8[::1], f8[::1], f8[:, ::1], f8[::1], literal({}), f8[:, ::1]'
+
+#: Every kernel compiled on its own, callees before their callers: (module, name,
+#: signatures, rough seconds to compile it with its callees in the cache, on one core
+#: of a quiet 2-core machine). ``test_kernel_cache`` checks that no request compiles
+#: any other kernel, or any of these after ``precompile``, and that the order holds.
+KERNELS = (
+    ('numerics.model', 'rhs_and_jacobian', ('f8, f8, f8, f8[::1]',), 0.5),
+    ('numerics.schemes', '_scaled', ('f8, UniTuple(f8, 4)',), 0.1),
+    ('numerics.schemes', '_finish', ('f8[::1], UniTuple(f8, 4), f8[:, ::1], f8[::1]',), 0.1),
+    ('numerics.schemes', '_add_scaled', ('UniTuple(f8, 4), f8, UniTuple(f8, 4)',), 0.1),
+    ('numerics.schemes', '_chain_row', ('UniTuple(f8, 3), UniTuple(UniTuple(f8, 3), 4), f8',),
+     0.1),
+    ('numerics.schemes', '_chain',
+     ('UniTuple(UniTuple(f8, 3), 4), UniTuple(UniTuple(f8, 3), 4), f8',), 0.1),
+    ('numerics.schemes', '_times', ('UniTuple(f8, 3), UniTuple(f8, 3), UniTuple(f8, 3), '
+                                    'UniTuple(f8, 3)',), 0.1),
+    ('numerics.schemes', 'rk8_step', (_RK8_STEP.format(True), _RK8_STEP.format(False)), 0.9),
+    ('numerics.schemes', '_rk4_call',
+     ('f8[::1], f8, f8[::1], f8[::1], f8[:, ::1], f8[::1], boolean, f8[:, ::1]',), 0.5),
+    ('numerics.schemes', 'march',
+     ('i8, f8, f8, f8, f8, f8, i8, f8[::1], boolean, f8[:, ::1]',), 0.8),
+    ('numerics.schemes', 'prolong_rk8', ('f8[:, ::1], f8[:, ::1], f8, f8[::1]',), 0.3),
+    ('numerics.resolve', '_root', ('i8, f8, f8, f8, f8, i8, f8[::1], f8, f8, f8, boolean, f8, '
+                                   'f8[:, ::1], boolean',), 0.4),
+    ('numerics.landscape', '_run',
+     ('i8, i8, f8[:, ::1], f8[::1], i8, f8[:, ::1], f8[:, ::1]',), 5.2),
+    ('numerics.sweep', 'forward_step',
+     ('i8, f8[:, ::1], f8[::1], f8, f8, f8, f8[:, ::1], f8[:, ::1]',), 0.5),
+    ('numerics.sweep', 'back_substitute',
+     ('f8[:, ::1], f8[:, ::1], f8, f8, f8, f8, f8[:, ::1], f8[::1]',), 0.2),
+    ('numerics.newton', '_relative_max', ('f8[::1], f8[::1]',), 0.1),
+    ('numerics.newton', '_linearise_euler', (_PASS,), 1.1),
+    ('numerics.newton', '_residual_euler', (_PASS,), 0.6),
+    ('numerics.newton', '_linearise_rk4', (_PASS,), 1.1),
+    ('numerics.newton', '_residual_rk4', (_PASS,), 0.7),
+    ('numerics.newton', '_linearise_rk8', (_PASS,), 0.6),
+    ('numerics.newton', '_residual_rk8', (_PASS,), 0.4),
+    ('numerics.newton', '_newton', ('i8, f8[:, ::1], f8, f8[::1], f8, f8, f8, f8, f8, f8, i8, '
+                                    'f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], '
+                                    'f8[::1]',), 1.7),
+    ('numerics.accuracy', '_sizes', ('f8[:, ::1], f8[::1]',), 0.1),
+    ('numerics.accuracy', '_relative_difference',
+     ('f8[:, ::1], f8[:, ::1], f8[:, ::1], i8, f8[::1]',), 0.2),
+    ('numerics.guess', '_straight_line', ('f8[:, ::1], f8, f8, f8, f8, f8, f8',), 0.3),
+    ('numerics.guess', '_interpolate', ('f8[:, ::1], f8[:, ::1], i8',), 0.5),
+    ('ros.poses', '_fill_indices', ('i8[::1], i8',), 0.1),
+    ('ros.poses', '_fill_poses',
+     ('f8[::1], f8[::1], f8[::1], f8[::1], i8[::1], i8, i8[:, ::1], f8[:, ::1]',), 0.2),
+)
+
 #: Whether this process has run ``precompile`` to the end.
 _done = False
-
-
-def _compile_forward_step():
-    """Compile the sweep's forward step (the passes call it)."""
-    coefficients = np.zeros((2, 4))
-    forward_step(0, np.zeros((4, 4)), np.zeros(4), 0.0, 0.0, 0.0, coefficients, coefficients)
-
-
-def _compile_back_substitution():
-    """Compile the sweep's back-substitution (Newton calls it)."""
-    coefficients = np.zeros((2, 4))
-    back_substitute(coefficients, coefficients, 0.0, 0.0, 0.0, 0.0, np.zeros((4, 2)),
-                    np.empty(4))
-
-
-def _compile_model():
-    """Compile the model and the small kernels Euler's step calls.
-
-    That is all Euler's passes need besides the sweep's forward step.
-    """
-    u_n, increment = np.zeros(4), (0.0, 0.0, 0.0, 0.0)
-    rhs_and_jacobian(0.0, 0.0, 1.0, PAPER_AIRCRAFT.kernel_constants())
-    schemes._finish(u_n, increment, np.zeros((4, 4)), np.empty(4))
-    schemes._scaled(1.0, increment)
-
-
-def _compile_steps():
-    """Compile ``rk8_step`` and the small kernels of ``rk4_step`` (after ``_compile_model``).
-
-    ``rk8_step`` for either literal ``linearise`` flag (the specialisations its
-    callers compile); ``euler_step`` and ``rk4_step`` are inlined into theirs.
-    """
-    vector, matrix, scratch = (numba.typeof(np.empty(shape)) for shape in ((4,), (4, 4),
-                                                                           STEP_SCRATCH))
-    for linearise in (True, False):
-        rk8_step.compile((vector, numba.float64, vector, vector, matrix, vector,
-                          numba.types.literal(linearise), scratch))
-    zeros = (0.0, 0.0, 0.0)
-    schemes._chain((zeros,) * 4, (zeros,) * 4, 1.0)
-
-
-def _pass_arguments():
-    """Return the arguments of a pass (``newton``) after its scheme: 4 steps of a straight line."""
-    coefficients = np.empty((5, 4))
-    return (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4), 10.0,
-            PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, coefficients, coefficients,
-            np.empty(4), np.empty(4))
-
-
-def _compile_euler_passes():
-    """Compile Euler's two passes: they need the model's kernels only, not the other steps'."""
-    for passes in (newton.LINEARISING_PASSES, newton.RESIDUAL_PASSES):
-        passes[EULER](*_pass_arguments())
-
-
-def _compile_passes():
-    """Compile Newton's two passes, linearising and residual-only, of the other schemes."""
-    for code in (RK4, RK8):
-        for passes in (newton.LINEARISING_PASSES, newton.RESIDUAL_PASSES):
-            passes[code](*_pass_arguments())
-
-
-def _compile_newton():
-    """Compile Newton's kernel on a straight-line guess: it needs the passes and the sweep only."""
-    problem = Problem(target=35000.0, speed=960.0, horizon=40.0, altitude=0.0, x0=0.0,
-                      scheme=SCHEMES['euler'], constants=PAPER_AIRCRAFT.kernel_constants(),
-                      tolerance=1e-10, residual_tolerance=1e-10, max_iterations=2)
-    newton.run_newton(problem, straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, 4),
-                      np.zeros(1))
-
-
-def _solve_reachable():
-    """Run tiny solves down every path of a reachable target: ladder, Newton, warm start, steep."""
-    for scheme in SCHEMES:
-        first = solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme)
-        solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme, initial_guess=first)
-        solve_climb(35000.0, 960.0, 40.0, nodes=800, scheme=scheme, climb='steep')
-
-
-def _solve_unreachable():
-    """Run a tiny solve of an unreachable target (the reachability search), every scheme."""
-    for scheme in SCHEMES:
-        solve_climb(60000.0, 960.0, 40.0, nodes=16, scheme=scheme)
-
-
-def _build_path():
-    """Write a tiny ~/path (``poses`` and ``cdr``: what every published plan takes)."""
-    samples = np.linspace(0.0, 1.0, 3)
-    cdr.path((0, 0), 'map', *poses.path_poses(samples, samples, samples, samples, (0, 0), 2))
-
-
-def _compile_landscape():
-    """Compile the marches and the searches of ``landscape`` (every scheme's surveys).
-
-    And ``prolong_rk8``, ``rk8``'s guess: a march too.
-    """
-    constants = PAPER_AIRCRAFT.kernel_constants()
-    prolong_rk8(np.zeros((4, 2)), np.empty((4, 5)), 10.0, constants)
-    landscape.march_path(EULER, constants, 1.0, 0.0, 960.0, 0.0, 40.0, 4)
-    landscape.survey(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0)
-    landscape.roots_in(RK8, constants, 0.0, 960.0, 0.0, 40.0, 2, 35000.0, 1.0, 1.3, True, 1.1)
-    landscape.local_folds(RK8, constants, 1.3, True, 0.0, 960.0, 0.0, 40.0, 2)
-
-
-def _answer_reach():
-    """Run the feasibility answers: a band, a shortest horizon, a tiny envelope."""
-    reach.reachable_band(960.0, 40.0)
-    reach.shortest_horizon(20000.0, 960.0)
-    reach.envelope([500.0, 900.0], [20.0, 40.0], altitudes=[20000.0])
-
-
-def _compile_estimate():
-    """Compile the error estimate and the interpolation of the guesses, every scheme's points.
-
-    On a plan of ones: the straight-line guess's kernel is the node process's to
-    compile, and this runs in the helper. ``rk8``'s guess, ``prolong_rk8``, is a
-    march: see ``_compile_landscape``.
-    """
-    u = np.ones((4, 9))
-    accuracy.error_estimate(u, (4, np.ascontiguousarray(u[:, ::2])), SCHEMES['euler'], 0.0)
-    for points in sorted({scheme.guess_points for scheme in SCHEMES.values()}):
-        resample(u, 4, points)
-        resample((u[0], u[1], u[2], u[3]), 4, points)           # a warm start's rows
-
-
-def _helper():
-    """Body of the helper process (module docstring)."""
-    _compile_model()
-    print(_MODEL_DONE, flush=True)
-    _compile_steps()
-    print(_STEPS_DONE, flush=True)
-    _compile_estimate()
-    _compile_landscape()
-    print(_LANDSCAPE_DONE, flush=True)
-
-
 #: The helper process while one runs (``stop_helper`` ends it).
 _running_helper = None
 
-#: The helper's code: it ends when this process does (its stdin, a pipe from
-#: this process, then reads end-of-file), however this one ends.
+
+def _name(entry):
+    return f'{entry[0]}.{entry[1]}'
+
+
+def dispatchers():
+    """Return {table name: numba dispatcher} for ``KERNELS`` (imports their modules)."""
+    import importlib
+    return {_name(entry): getattr(importlib.import_module(f'climb_planner.{entry[0]}'), entry[1])
+            for entry in KERNELS}
+
+
+def _referenced(function):
+    """Yield the objects ``function``'s code names: its globals and their modules' attributes."""
+    codes, names = [function.__code__], set()
+    while codes:
+        code = codes.pop()
+        names.update(code.co_names)
+        codes.extend(const for const in code.co_consts if hasattr(const, 'co_names'))
+    scope = function.__globals__
+    for name in names:
+        if name in scope:
+            yield scope[name]
+        for value in list(scope.values()):
+            if isinstance(value, types.ModuleType) and hasattr(value, name):
+                yield getattr(value, name)
+
+
+def callees(dispatcher, table):
+    """Return the table names of the kernels ``dispatcher`` calls (through inlined ones too)."""
+    by_function = {kernel.py_func: name for name, kernel in table.items()}
+    found, seen, pending = set(), set(), [dispatcher.py_func]
+    while pending:
+        for value in _referenced(pending.pop()):
+            function = getattr(value, 'py_func', None)
+            if function is None or function in seen or value is dispatcher:
+                continue
+            seen.add(function)
+            if value.targetoptions.get('inline') == 'always':
+                pending.append(function)
+            elif function in by_function:
+                found.add(by_function[function])
+    return found
+
+
+def schedule(workers):
+    """Split ``KERNELS`` between ``workers`` processes; return their lists and the seconds.
+
+    In table order, each kernel goes to the process that can start it first:
+    once that process is free and every callee is compiled, by the rough times.
+    Each process compiles its list in order, waiting for the callees the others
+    compile; a kernel only ever waits for kernels that start before it, so no
+    two wait for each other.
+    """
+    table = dispatchers()
+    free, finish = [0.0] * workers, {}
+    lists = [[] for _ in range(workers)]
+    for entry in KERNELS:
+        name = _name(entry)
+        ready = max((finish[callee] for callee in callees(table[name], table)), default=0.0)
+        worker = min(range(workers), key=lambda w: max(free[w], ready))
+        finish[name] = free[worker] = max(free[worker], ready) + entry[3]
+        lists[worker].append(name)
+    return lists, max(free)
+
+
+def _compile(name, table, signatures):
+    """Compile kernel ``name`` for each of its signatures (or load it from the cache)."""
+    from numba.core import sigutils
+    for signature in signatures[name]:
+        table[name].compile(sigutils.normalize_signature(f'({signature},)')[0])
+
+
+def _run_list(mine, wait, announce):
+    """Compile ``mine`` in order: each after ``wait(its callees)``, then ``announce`` it."""
+    table = dispatchers()
+    signatures = {_name(entry): entry[2] for entry in KERNELS}
+    for name in mine:
+        wait(callees(table[name], table))
+        _compile(name, table, signatures)
+        announce(name)
+
+
+def _helper():
+    """Body of the helper process: the second list of ``schedule(2)``.
+
+    It hears, a line each on stdin, which kernels the node's process has
+    compiled, says the same of its own on stdout, and ends at once when stdin
+    closes (the node's process ended).
+    """
+    import queue
+    import threading
+    heard, lines = set(), queue.Queue()
+
+    def listen():
+        for line in sys.stdin:
+            lines.put(line.strip())
+        os._exit(0)
+    threading.Thread(target=listen, daemon=True).start()
+
+    def wait(needed):
+        while not needed <= heard | done:
+            heard.add(lines.get())
+    done = set()
+
+    def announce(name):
+        done.add(name)
+        print(name, flush=True)
+    _run_list(schedule(2)[0][1], wait, announce)
+
+
+#: The helper's code: this very package, whatever the working directory.
 _HELPER_CODE = """
-import os, signal, sys, threading
+import signal, sys
 signal.signal(signal.SIGINT, signal.SIG_DFL)
-def orphaned():
-    while os.read(0, 512):
-        pass
-    os._exit(0)
-threading.Thread(target=orphaned, daemon=True).start()
 sys.path.insert(0, {path!r})
 from climb_planner.precompile import _helper
 _helper()
@@ -205,11 +215,7 @@ _helper()
 
 
 def _start_helper():
-    """Start the helper process (this very package, whatever the working directory).
-
-    In a session of its own: a terminal's Ctrl-C or a signal to this node's
-    process group reaches this process only, which then ends the helper.
-    """
+    """Start the helper process, in a session of its own; return it, or None."""
     global _running_helper
     try:
         _running_helper = subprocess.Popen(
@@ -232,13 +238,32 @@ def _write_marker(marker):
     """Write the cache-complete marker in one step: a stop mid-write leaves none at all."""
     partial = f'{marker}.{os.getpid()}.tmp'
     with open(partial, 'w') as stream:
-        stream.write('every kernel of this key is cached\n')
+        stream.write(f'every kernel of this key is cached, for CPU {_jit.cpu_name()}\n')
     os.replace(partial, marker)
 
 
-def precompile():
+def why_compiled():
+    """Return why the kernels built with the package are not the ones loaded, or None."""
+    built = os.path.join(_jit.BUILT_DIRECTORY, _jit.cache_key())
+    if CACHE_DIRECTORY == built:
+        return None
+    if os.environ.get('NUMBA_CACHE_DIR'):
+        return 'NUMBA_CACHE_DIR is set'
+    if not os.path.isdir(_jit.BUILT_DIRECTORY):
+        return 'none were built with this install'
+    if not os.path.isdir(built):
+        return ('the built ones are of other sources (edited since the build, '
+                'or another numba or Python)')
+    if any(name.startswith('complete-') for name in os.listdir(built)):
+        return f'the built ones are for another CPU (this one is {_jit.cpu_name()})'
+    return 'their build did not finish'
+
+
+def precompile(log=None):
     """Make every kernel ready in this process; return the seconds it took.
 
+    Where the cache is not complete for this CPU, ``log`` (if given) first gets
+    one line: what is compiled, where to, why, and about how long it takes.
     Without numba (or with ``NUMBA_DISABLE_JIT=1``) there is nothing to compile;
     a second call has nothing left to do either.
     """
@@ -246,32 +271,42 @@ def precompile():
     started = time.perf_counter()
     if _done or numba is None or numba.config.DISABLE_JIT:
         return 0.0
-    marker = None if CACHE_DIRECTORY is None else os.path.join(CACHE_DIRECTORY,
-                                                               COMPLETE_MARKER)
-    helper = None
-    if marker is not None and not os.path.exists(marker) and (os.cpu_count() or 1) > 1:
-        helper = _start_helper()
+    marker = None if CACHE_DIRECTORY is None else _jit.marker(CACHE_DIRECTORY)
+    complete = marker is not None and os.path.exists(marker)
+    workers = 1 if complete or (os.cpu_count() or 1) < 2 else 2
+    lists, seconds = schedule(workers)
+    if not complete and log is not None:
+        reason = why_compiled()
+        log(f'compiling {len(KERNELS)} kernels into {CACHE_DIRECTORY or "memory (no cache)"}'
+            f'{f" ({reason})" if reason else ""}: about {seconds:.0f} s on {workers} '
+            f'core{"s" if workers > 1 else ""} of a 2-core machine')
+    helper = _start_helper() if workers > 1 else None
+    theirs = set(lists[1]) if helper is not None else set()
+    heard = set()
+
+    def wait(needed):
+        while needed & theirs - heard:
+            line = helper.stdout.readline()
+            if not line:                # the helper died: what it did not do is done here
+                theirs.clear()
+            heard.add(line.strip())
+
+    def announce(name):
+        if helper is not None:
+            try:
+                helper.stdin.write(name + '\n')
+                helper.stdin.flush()
+            except OSError:
+                pass
     try:
-        _compile_forward_step()
-        _pass_arguments()               # compiles the straight-line guess
-        _build_path()                   # while the helper starts
+        mine = lists[0] if helper is not None else [name for part in lists for name in part]
+        _run_list(mine, wait, announce)
         if helper is not None:
-            helper.stdout.readline()    # the model is cached (or the helper died)
-        _compile_euler_passes()         # loads the model
-        if helper is not None:
-            helper.stdout.readline()    # the steps are cached (or the helper died)
-        _compile_passes()               # loads the steps
-        _compile_back_substitution()
-        _compile_newton()
-        if helper is not None:
-            helper.stdout.readline()    # the rest is cached (or the helper died)
-        _compile_estimate()             # loads it
-        _solve_reachable()
-        _solve_unreachable()
-        _answer_reach()
+            wait(set(lists[1]))         # then load them (or compile what the helper did not)
+            _run_list(lists[1], lambda needed: None, lambda name: None)
     finally:
         stop_helper()
-    if marker is not None:
+    if marker is not None and not complete:
         _write_marker(marker)
     _done = True
     return time.perf_counter() - started
@@ -279,7 +314,10 @@ def precompile():
 
 def main():
     """Entry point of ``python -m climb_planner.precompile``."""
-    seconds = precompile()
+    if _jit.INTERPRETED_BECAUSE:
+        print(f'climb_planner kernels: nothing to compile ({_jit.INTERPRETED_BECAUSE})')
+        return
+    seconds = precompile(log=print)
     print(f'climb_planner kernels ready in {seconds:.2f} s; cache: {CACHE_DIRECTORY}')
 
 

@@ -19,7 +19,7 @@ def install(tmp_path_factory):
     (workspace / 'src').mkdir()
     shutil.copytree(ROOT, workspace / 'src' / 'climb_planner',
                     ignore=shutil.ignore_patterns('.git', '.venv', 'build', 'install', 'log',
-                                                  '__pycache__', '*.egg-info'))
+                                                  '__pycache__', '*.egg-info', '_kernels'))
     done = subprocess.run([colcon, 'build', '--packages-select', 'climb_planner'],
                           cwd=workspace, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
@@ -68,9 +68,13 @@ def test_installed_files(install):
         assert os.access(install / 'lib/climb_planner' / executable, os.X_OK), executable
 
 
-def test_installed_cli_solves(install):
+def test_installed_cli_solves(install, tmp_path):
+    """The installed CLI solves, with the kernels ``colcon build`` compiled: none compiles now."""
     site = next(install.glob('lib/python3*/site-packages'))
-    env = dict(os.environ, PYTHONPATH=str(site))
+    assert list(site.glob('climb_planner/_kernels/*/complete-*'))
+    user = tmp_path / 'cache'
+    env = dict(os.environ, PYTHONPATH=str(site), XDG_CACHE_HOME=str(user))
+    env.pop('NUMBA_CACHE_DIR', None)
     done = subprocess.run(
         [sys.executable, str(install / 'lib/climb_planner/climb_planner'), 'solve',
          '--target-altitude', '35000', '--initial-speed', '960', '--horizon', '40',
@@ -78,6 +82,7 @@ def test_installed_cli_solves(install):
         cwd=install)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)['converged'] is True
+    assert 'compiling' not in done.stderr and not list(user.rglob('*.nbi'))
     # The installed copy, not the checkout, did the work.
     probe = subprocess.run(
         [sys.executable, '-c', 'import climb_planner; print(climb_planner.__file__)'],
@@ -120,7 +125,7 @@ def test_quick_start_commands_in_order_in_one_clone(tmp_path):
     """
     clone = tmp_path / 'clone'
     shutil.copytree(ROOT, clone, ignore=shutil.ignore_patterns(
-        '.git', '.venv', 'build', 'install', 'log', '__pycache__', '*.egg-info'))
+        '.git', '.venv', 'build', 'install', 'log', '__pycache__', '*.egg-info', '_kernels'))
     venv = tmp_path / 'venv'
     subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
     python = str(venv / 'bin' / 'python')
@@ -143,11 +148,16 @@ def test_quick_start_commands_in_order_in_one_clone(tmp_path):
         return done.stdout.strip()
 
     pip = [python, '-m', 'pip', 'install', '-q', '--no-deps']
+    # Each install compiles the kernels into the package (setup.py): the solves load them.
+    user_cache = tmp_path / 'cache'
     run(*pip, '.')
+    assert list(pathlib.Path(site).glob('climb_planner/_kernels/*/complete-*'))
     assert run(python, '-c', QUICK_START_SOLVE, cwd=elsewhere) == 'True'
     run(*pip, '-e', '.')
     assert not pathlib.Path(site, 'climb_planner').exists()     # nothing left behind
+    assert list(clone.glob('climb_planner/_kernels/*/complete-*'))
     assert run(python, '-c', QUICK_START_SOLVE, cwd=elsewhere) == 'True'
+    assert not list(user_cache.rglob('*.nbi'))
     where = run(python, '-c', 'import climb_planner; print(climb_planner.__file__)',
                 cwd=elsewhere)
     assert where == str(clone / 'climb_planner' / '__init__.py')

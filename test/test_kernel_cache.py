@@ -10,7 +10,7 @@ import sys
 import threading
 import time
 
-from climb_planner import _jit, PAPER_AIRCRAFT
+from climb_planner import _jit, PAPER_AIRCRAFT, precompile
 from climb_planner.numerics.schemes import EULER
 import numpy as np
 import pytest
@@ -25,12 +25,13 @@ import dataclasses, json
 import numpy as np
 from climb_planner import precompile
 from climb_planner import envelope, PAPER_AIRCRAFT, reachable_band, shortest_horizon, solve_climb
-from climb_planner.numerics import landscape, model, newton, schemes, sweep
+from climb_planner.numerics import accuracy, guess, landscape, model, newton, resolve, schemes
+from climb_planner.numerics import sweep
 from climb_planner.ros import cdr, poses
 
 def signatures():
     return {f'{m.__name__}.{n}': len(k.signatures)
-            for m in (landscape, model, newton, poses, schemes, sweep)
+            for m in (accuracy, guess, landscape, model, newton, poses, resolve, schemes, sweep)
             for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
 
 precompile.precompile()
@@ -116,7 +117,11 @@ atexit.register(lambda: open(path, 'w').write(json.dumps(compiled)))
 @needs_numba
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='one core: no helper process')
 def test_a_cold_start_compiles_no_kernel_twice(tmp_path):
-    """With an empty cache, precompile and its helper each compile a part, loading the other's."""
+    """With an empty cache, precompile and its helper each compile a part, loading the other's.
+
+    Between them they compile the table's kernels, each once (``rk8_step``: once
+    for each literal flag), and no other; precompile says so first.
+    """
     site = tmp_path / 'site'
     site.mkdir()
     (site / 'sitecustomize.py').write_text(RECORD_COMPILES)
@@ -133,8 +138,11 @@ def test_a_cold_start_compiles_no_kernel_twice(tmp_path):
     assert len(processes) == 2 and all(processes), processes    # the node's and the helper's
     first, second = (set(names) for names in processes)
     assert not first & second
-    assert {'climb_planner.numerics.newton._newton', 'climb_planner.numerics.landscape._run',
-            'climb_planner.numerics.schemes.rk8_step'} <= first | second
+    # Exactly the table's kernels (named by their Python functions), no other.
+    table = {f'{kernel.py_func.__module__}.{kernel.py_func.__qualname__}'
+             for kernel in precompile.dispatchers().values()}
+    assert first | second == table
+    assert f'compiling {len(precompile.KERNELS)} kernels into {tmp_path / "cache"}' in done.stdout
     for names in processes:     # once each (rk8_step: once for each literal flag)
         assert all(names.count(name) <= (2 if name.endswith('.rk8_step') else 1)
                    for name in names), names
@@ -202,7 +210,7 @@ def copy_package(target):
     """Copy the package sources (no caches) to ``target``/climb_planner; return that."""
     destination = target / 'climb_planner'
     shutil.copytree(ROOT / 'climb_planner', destination,
-                    ignore=shutil.ignore_patterns('__pycache__'))
+                    ignore=shutil.ignore_patterns('__pycache__', '_kernels'))
     return destination
 
 
@@ -224,7 +232,8 @@ def test_key_follows_every_source_file(tmp_path):
     package = copy_package(tmp_path)
     key, folder = probe(tmp_path, KEY).split()
     assert key in folder and not folder.startswith(str(package))
-    for name in ('model.py', 'schemes.py', 'sweep.py'):
+    for name in ('numerics/model.py', 'numerics/schemes.py', 'numerics/sweep.py', 'ros/poses.py'):
+        assert (package / name).is_file(), name         # an edit, not a new file
         with open(package / name, 'a') as stream:
             stream.write('\n# edited\n')
         edited, _ = probe(tmp_path, KEY).split()
@@ -259,3 +268,84 @@ def test_read_only_install_location_works_and_gets_no_cache(tmp_path):
     assert converged == 'True' and folder.startswith(str(cache))
     assert list(cache.rglob('*.nbi'))
     assert not (package / '__pycache__').exists()
+
+
+def test_the_table_lists_callees_before_their_callers():
+    """``KERNELS``'s order is one the compile can follow: a kernel's callees come first."""
+    table = precompile.dispatchers()
+    order = list(table)
+    assert len(order) == len(set(order)) == len(precompile.KERNELS)
+    for position, name in enumerate(order):
+        assert precompile.callees(table[name], table) <= set(order[:position]), name
+    assert precompile.callees(table['numerics.schemes.prolong_rk8'], table) == {
+        'numerics.schemes.rk8_step'}
+    assert precompile.callees(table['numerics.newton._newton'], table) >= {
+        'numerics.newton._linearise_rk8', 'numerics.sweep.back_substitute'}  # inlined passes
+    lists, seconds = precompile.schedule(2)
+    assert sorted(lists[0] + lists[1]) == sorted(order) and all(lists)
+    assert seconds < sum(entry[3] for entry in precompile.KERNELS)
+
+
+BUILT = ('import sys; sys.dont_write_bytecode = True; from climb_planner import _jit, precompile; '
+         'print(_jit.CACHE_DIRECTORY); print(precompile.why_compiled())')
+
+
+@needs_numba
+def test_the_built_cache_loads_wherever_the_package_is_installed(tmp_path):
+    """What ``setup.py`` builds is loaded from any copy of the same sources, compiling nothing.
+
+    A copy with edited sources, or whose cache is for another CPU, or a user who
+    sets ``NUMBA_CACHE_DIR``, uses the user cache instead, and says why.
+    """
+    built = copy_package(tmp_path / 'build')
+    env = {'NUMBA_CACHE_DIR': '', 'XDG_CACHE_HOME': str(tmp_path / 'user')}
+    probe(built.parent, 'from climb_planner.precompile import main; main()',
+          CLIMB_PLANNER_BUILD_KERNELS='1', **env)
+    key = probe(built.parent, KEY, **env).split()[0]
+    assert [path.name for path in (built / '_kernels').iterdir()] == [key]
+    installed = tmp_path / 'site-packages' / 'climb_planner'
+    shutil.copytree(built, installed)                 # what pip and colcon's install do
+    site = tmp_path / 'site'
+    site.mkdir()
+    (site / 'sitecustomize.py').write_text(RECORD_COMPILES)
+    record = tmp_path / 'record'
+    record.mkdir()
+    solve = ('precompile.precompile(); from climb_planner import solve_climb; '
+             'solve_climb(35000.0, 960.0, 40.0); print(precompile.why')
+    out = probe(installed.parent, BUILT.replace('print(precompile.why', solve),
+                PYTHONPATH=str(site), COMPILE_RECORD=str(record), **env)
+    assert out.split('\n') == [str(installed / '_kernels' / key), 'None']
+    compiled = [name for file in record.glob('*.json') for name in json.loads(file.read_text())
+                if name.startswith('climb_planner.')]
+    assert compiled == []
+    assert not (tmp_path / 'user').exists() or not list((tmp_path / 'user').rglob('*.nbi'))
+
+    mine = str(tmp_path / 'mine')
+    folder, why = probe(installed.parent, BUILT, NUMBA_CACHE_DIR=mine).split('\n')
+    assert folder.startswith(mine) and why == 'NUMBA_CACHE_DIR is set'
+    marker, = (installed / '_kernels' / key).glob('complete-*')
+    marker.rename(marker.with_name('complete-0123456789ab'))
+    folder, why = probe(installed.parent, BUILT, **env).split('\n')
+    assert folder.startswith(str(tmp_path / 'user')) and 'for another CPU' in why
+    with open(installed / 'numerics' / 'model.py', 'a') as stream:
+        stream.write('\n# edited\n')
+    folder, why = probe(installed.parent, BUILT, **env).split('\n')
+    assert folder.startswith(str(tmp_path / 'user')) and 'of other sources' in why
+    shutil.rmtree(installed / '_kernels')
+    assert probe(installed.parent, BUILT, **env).split('\n')[1] == \
+        'none were built with this install'
+
+
+def test_the_user_cache_keeps_the_most_recently_used_keys(tmp_path):
+    """Folders of other keys beyond ``KEPT_CACHES`` go, the least recently used first."""
+    root = tmp_path / 'user' / 'climb_planner'
+    others = [f'{k:016x}' for k in range(5)]
+    for age, name in enumerate(others):
+        (root / name).mkdir(parents=True)
+        (root / name / 'kernel.nbi').write_text('')
+        os.utime(root / name, (1e9 - age * 1000.0,) * 2)    # others[0]: the most recent
+    package = copy_package(tmp_path / 'install')
+    folder = probe(package.parent, KEY, NUMBA_CACHE_DIR='',
+                   XDG_CACHE_HOME=str(tmp_path / 'user')).split()[1]
+    kept = sorted(path.name for path in root.iterdir())
+    assert kept == sorted([pathlib.Path(folder).name] + others[:_jit.KEPT_CACHES - 1])

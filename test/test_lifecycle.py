@@ -156,8 +156,7 @@ def processes_with(text):
 
 def start_cold(cache, log):
     """Start the node (a process group of its own) with its kernel cache in ``cache``."""
-    env = dict(os.environ, XDG_CACHE_HOME=str(cache))
-    env.pop('NUMBA_CACHE_DIR', None)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))      # wins over a built cache
     with open(log, 'w') as stream:
         process = subprocess.Popen(node_command(), stdout=stream, stderr=subprocess.STDOUT,
                                    env=env, start_new_session=True)
@@ -222,7 +221,7 @@ def test_a_stop_at_any_moment_of_a_cold_start(tmp_path, ros):
             pytest.fail(f'a process is left in the group: {context}')
     print(f'cold start {cold:.2f} s; {RANDOM_STOPS} stops (seed {seed}): exit after the '
           f'signal in at most {max(stops):.3f} s, median {sorted(stops)[len(stops) // 2]:.3f} s')
-    with running_planner(env={'XDG_CACHE_HOME': str(shared)}) as (process, client):
+    with running_planner(env={'NUMBA_CACHE_DIR': str(shared)}) as (process, client):
         result = client.plan({**PAPER, 'nodes': 2000, 'scheme': 'rk8'})
         assert result.successful, result.reason
         local = solve_climb(**PAPER, nodes=2000, scheme='rk8')

@@ -139,7 +139,7 @@ def test_a_stop_in_any_state_exits_0(ros, steps, number):
 def test_a_stop_while_configure_compiles_ends_the_process(ros, tmp_path):
     """While ``configure`` compiles into an empty cache: get_state answers; SIGTERM: exit 0."""
     cache = str(tmp_path / 'cache')
-    planner = Managed(env={'XDG_CACHE_HOME': cache, 'NUMBA_CACHE_DIR': ''})
+    planner = Managed(env={'NUMBA_CACHE_DIR': cache})     # empty: wins over a built cache
     try:
         planner.change.call_async(ChangeState.Request(transition=Transition(label='configure')))
         # The compiling helper is up: it has the node's cache in its environment too.

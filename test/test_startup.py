@@ -17,8 +17,7 @@ ORIGIN = 'given at start-up (-p, --params-file or launch)'
 def start(tmp_path, *ros_args):
     """Run the node with ``ros_args`` and an empty kernel cache; return (process, cache)."""
     cache = tmp_path / 'cache'
-    env = dict(os.environ, XDG_CACHE_HOME=str(cache))
-    env.pop('NUMBA_CACHE_DIR', None)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))      # wins over a built cache
     done = subprocess.run(node_command(*ros_args), capture_output=True, text=True, timeout=120,
                           env=env)
     return done, cache

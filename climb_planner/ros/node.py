@@ -155,7 +155,7 @@ class ClimbPlannerNode(PlannerParameters, Node):
 
     def _prepare(self):
         """Make every kernel ready (compiled or loaded), check the bytes written for topics."""
-        seconds = precompile.precompile()
+        seconds = precompile.precompile(log=self.get_logger().info)
         self.get_logger().debug(f'kernels ready in {seconds:.2f} s')
         mismatches = diagnostics.cdr_mismatches()
         if mismatches:

@@ -132,7 +132,7 @@ def main(args=None, signals=None, make=None):
             return EXIT_INVALID_PARAMETER
         if make is None:
             if signals.phase(_abandon_start(node)):
-                precompile.precompile()
+                precompile.precompile(log=node.get_logger().info)
             if not signals.phase(None):
                 return 0
             node.make_ready()
