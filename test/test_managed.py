@@ -10,6 +10,7 @@ import subprocess
 import time
 
 from climb_planner import solve_climb
+from climb_planner.precompile import KERNELS
 from climb_planner.ros import messages
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -152,6 +153,7 @@ def test_a_stop_while_configure_compiles_ends_the_process(ros, tmp_path):
         status, out, err = planner.process.signal(signal.SIGTERM)
         assert status == 0 and not any(fault in out + err for fault in FAULTS), err
         assert ': configured:' not in err     # it ended inside configure
+        assert f'compiling {len(KERNELS)} kernels into {cache}' in err   # said first, at INFO
         deadline = time.monotonic() + 10.0
         while processes_with(cache) and time.monotonic() < deadline:
             time.sleep(0.01)
