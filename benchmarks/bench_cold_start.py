@@ -5,9 +5,11 @@
 Each round, for this checkout and each CHECKOUT given (another revision's tree,
 e.g. from ``git worktree add /tmp/base <revision>``), in alternating order:
 
-- a fresh venv whose dependencies are this environment's (a ``.pth`` file), so
-  that only the package itself is installed;
-- ``pip install --no-deps <tree>``, timed: the README's install of the package
+- a copy of the tree as a fresh clone has it (no build folders, no caches), and
+  a fresh venv whose dependencies are those of ``requirements.txt``, installed
+  once per run in a venv of their own (a ``.pth`` file points there), so that
+  only the package itself is installed;
+- ``pip install --no-deps <copy>``, timed: the README's install of the package
   (with its kernels compiled, where the tree's ``setup.py`` does that);
 - ``climb_planner_node`` started from that venv with an empty user cache
   (``XDG_CACHE_HOME``; ``NUMBA_CACHE_DIR`` unset), timed from exec to the
@@ -20,6 +22,7 @@ differences within a round (paired) are the figures to compare.
 import argparse
 import os
 from pathlib import Path
+import shutil
 import signal
 import statistics
 import subprocess
@@ -38,10 +41,10 @@ def _environment(cache):
     return env
 
 
-def start(venv, env):
+def start(executable, env):
     """Return the seconds from exec of the venv's ``climb_planner_node`` to its ``ready`` line."""
     started = time.perf_counter()
-    process = subprocess.Popen([str(venv / 'bin' / 'climb_planner_node')], env=env,
+    process = subprocess.Popen([str(executable)], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         for line in process.stderr:
@@ -53,26 +56,34 @@ def start(venv, env):
         process.wait()
 
 
-def round_of(tree):
+def venv(path):
+    """Create a venv at ``path``; return its python and its site-packages folder."""
+    subprocess.run([sys.executable, '-m', 'venv', str(path)], check=True)
+    python = str(path / 'bin' / 'python')
+    site = subprocess.run([python, '-c', 'import sysconfig; print(sysconfig.get_path("purelib"))'],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    return python, site
+
+
+def round_of(tree, dependencies):
     """Return (install seconds, first start, warm start) of ``tree`` in a fresh venv."""
     with tempfile.TemporaryDirectory() as scratch:
-        venv, cache = Path(scratch) / 'venv', os.path.join(scratch, 'cache')
-        subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True)
-        python = str(venv / 'bin' / 'python')
-        site = subprocess.run([python, '-c', 'import sysconfig; print(sysconfig.get_path('
-                               '"purelib"))'], capture_output=True, text=True,
-                              check=True).stdout.strip()
-        ours = os.path.dirname(os.path.dirname(__import__('numpy').__file__))
-        Path(site, 'dependencies.pth').write_text(ours + '\n')
-        env = _environment(cache)
+        clone = Path(scratch) / 'clone'
+        shutil.copytree(tree, clone, ignore=shutil.ignore_patterns(
+            '.git', '.venv', 'build', 'install', 'log', '__pycache__', '*.egg-info', '_kernels'))
+        python, site = venv(Path(scratch) / 'venv')
+        Path(site, 'dependencies.pth').write_text(dependencies + '\n')
+        env = _environment(os.path.join(scratch, 'cache'))
         started = time.perf_counter()
-        subprocess.run([python, '-m', 'pip', 'install', '-q', '--no-deps', str(tree)], env=env,
+        subprocess.run([python, '-m', 'pip', 'install', '-q', '--no-deps', str(clone)], env=env,
                        cwd=scratch, check=True, stdout=subprocess.DEVNULL)
         installed = time.perf_counter() - started
-        return installed, start(venv, env), start(venv, env)
+        executable = Path(python).parent / 'climb_planner_node'
+        return installed, start(executable, env), start(executable, env)
 
 
 def main():
+    """Run the rounds and print each, then the medians and the paired differences."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('checkouts', nargs='*', type=Path,
                         help='other trees to compare with this one')
@@ -80,12 +91,16 @@ def main():
     args = parser.parse_args()
     trees = [HERE] + [tree.resolve() for tree in args.checkouts]
     figures = {tree: [] for tree in trees}
-    for round_ in range(args.rounds):
-        for tree in (trees if round_ % 2 == 0 else trees[::-1]):
-            figures[tree].append(round_of(tree))
-            install, first, warm = figures[tree][-1]
-            print(f'round {round_ + 1:2d}  {str(tree):30s}  install {install:6.2f} s  '
-                  f'first start {first:6.2f} s  warm start {warm:5.2f} s', flush=True)
+    with tempfile.TemporaryDirectory() as scratch:
+        python, dependencies = venv(Path(scratch) / 'dependencies')
+        subprocess.run([python, '-m', 'pip', 'install', '-q', '-r',
+                        str(HERE / 'requirements.txt')], check=True)
+        for round_ in range(args.rounds):
+            for tree in (trees if round_ % 2 == 0 else trees[::-1]):
+                figures[tree].append(round_of(tree, dependencies))
+                install, first, warm = figures[tree][-1]
+                print(f'round {round_ + 1:2d}  {str(tree):30s}  install {install:6.2f} s  '
+                      f'first start {first:6.2f} s  warm start {warm:5.2f} s', flush=True)
     names = ('install', 'first start', 'warm start')
     print(f'over {args.rounds} rounds (median, min-max)')
     for tree in trees:
