@@ -182,16 +182,16 @@ def kernel(function=None, *, inline=False):
     ``@kernel(inline=True)`` inlines ``function`` into its callers at numba's IR
     level: for the functions that take another kernel as an argument (the step
     map of a scheme), or whose callers must specialise them on a constant. Other
-    helpers stay ordinary kernels, which LLVM inlines into their callers anyway:
-    measured, the same run time, and ~20% less compile time (IR-level inlining
-    deep-copies the callee's IR at every call site).
+    helpers stay ordinary kernels, which LLVM inlines into their callers anyway,
+    so they run as fast and are compiled once, where IR-level inlining
+    deep-copies the callee's IR into every call site and compiles it there.
     """
     if function is None:
         return lambda f: kernel(f, inline=inline)
     if _njit is None:
         return function
     # No C-callable wrapper: no kernel is passed around as a first-class function (those
-    # passed to an IR-inlined one are resolved when it is compiled); ~2% less compile time.
+    # passed to an IR-inlined one are resolved when it is compiled), so none is compiled.
     options = {'nogil': True, 'error_model': 'numpy', 'inline': 'always' if inline else 'never',
                'no_cfunc_wrapper': True}
     dispatcher = _njit(**options)(function)

@@ -193,7 +193,7 @@ def _interpolate(rows, out, points):
     Each value is the Lagrange polynomial through the ``points`` samples around
     its time (the window shifted inwards at the ends; fewer points when M + 1 <
     ``points``); at a sample's own time, that sample. The windows and their
-    weights are found first, once for every row: 1.8 times as fast as a row at a time.
+    weights are found first, once for all rows, which share the sample times.
     """
     coarse_nodes = rows.shape[1] - 1
     nodes = out.shape[1] - 1

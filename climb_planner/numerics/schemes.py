@@ -208,7 +208,7 @@ def _times(row, d0, d1, d2):
             row[0] * d0[2] + row[1] * d1[2] + row[2] * d2[2])
 
 
-@kernel     # not IR-inlined like the others: as fast, and 0.4 s less to compile (4 callers)
+@kernel     # not IR-inlined like the other steps: its 4 callers share one compiled copy
 def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
     """Evaluate the ``rk8`` step map and its exact linearisation at u_n.
 
