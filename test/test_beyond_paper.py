@@ -5,7 +5,7 @@ import dataclasses
 from climb_planner import ClimbStatus, PAPER_AIRCRAFT, solve_climb
 from climb_planner.numerics import schemes
 from climb_planner.numerics.schemes import euler_step, rk4_step, rk8_step, STEP_SCRATCH
-from climb_planner.numerics.sweep import sweep
+from harness import sweep
 import numpy as np
 import pytest
 import references

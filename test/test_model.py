@@ -2,7 +2,8 @@
 
 import dataclasses
 
-from climb_planner.numerics.model import AircraftParameters, evaluate, PAPER_AIRCRAFT
+from climb_planner.numerics.model import AircraftParameters, PAPER_AIRCRAFT
+from harness import evaluate
 import numpy as np
 import pytest
 import references

@@ -1,8 +1,8 @@
 """The paper's sweep against a generic sparse direct solve of the same system."""
 
 from climb_planner.numerics.guess import straight_line_guess
-from climb_planner.numerics.model import evaluate, PAPER_AIRCRAFT
-from climb_planner.numerics.sweep import SingularStepError, sweep
+from climb_planner.numerics.model import PAPER_AIRCRAFT
+from harness import evaluate, SingularStepError, sweep
 import numpy as np
 import pytest
 import references

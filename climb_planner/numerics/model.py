@@ -167,39 +167,3 @@ def rhs_and_jacobian(h, gamma, V, constants):
            (drag_h * (cos_e3 - 1.0), g * cos_g * (cos_e3 - 1.0), drag_v * (cos_e3 - 1.0)),
            (0.0, -V * sin_g, cos_g))
     return f, jac
-
-
-@kernel
-def _evaluate_all(u, constants, f, jac):
-    for n in range(u.shape[1]):
-        f_n, jac_n = rhs_and_jacobian(u[0, n], u[1, n], u[2, n], constants)
-        for k in range(4):
-            f[k, n] = f_n[k]
-            for j in range(3):
-                jac[n, k, j] = jac_n[k][j]
-            jac[n, k, 3] = 0.0
-
-
-def evaluate(u, aircraft=PAPER_AIRCRAFT):
-    """Evaluate the model at many states at once.
-
-    Parameters
-    ----------
-    u : array_like, shape (4, n)
-        States (h [ft], gamma [rad], V [ft/s], x [ft]) as columns.
-    aircraft : AircraftParameters
-
-    Returns
-    -------
-    f : ndarray, shape (4, n)
-        Time derivatives of the states.
-    jac : ndarray, shape (n, 4, 4)
-        ``jac[i, k, j] = d f_k / d u_j`` at state i.
-    """
-    u = np.ascontiguousarray(u, dtype=float)
-    if u.ndim != 2 or u.shape[0] != 4:
-        raise ValueError(f'u must have shape (4, n), got {u.shape}')
-    f = np.empty_like(u)
-    jac = np.empty((u.shape[1], 4, 4))
-    _evaluate_all(u, aircraft.kernel_constants(), f, jac)
-    return f, jac

@@ -23,17 +23,7 @@ The sweep knows nothing of the model or the scheme that produced A and g.
 
 import math
 
-import numpy as np
-
 from .._jit import kernel
-
-
-class SingularStepError(ArithmeticError):
-    """The sweep met a zero pivot: u1(n+1) does not determine u1(n)."""
-
-    def __init__(self, step):
-        super().__init__(f'singular sweep step {step}: the pivot the paper inverts is zero')
-        self.step = step
 
 
 def _forward_step(n, a, g, h0, v0, x0, m, z):
@@ -136,48 +126,3 @@ def back_substitute(m, z, h0, v0, x0, hf, u, change):
     for k, value in ((0, h0), (1, u2), (2, v0), (3, x0)):
         change[k] = max(change[k], abs(value - u[k, 0]))
         u[k, 0] = value
-
-
-@kernel
-def _forward_all(a, g, h0, v0, x0, m, z):
-    for n in range(a.shape[0]):
-        if not forward_step(n, a[n], g[n], h0, v0, x0, m, z):
-            return n
-    return -1
-
-
-def sweep(a, g, h0, v0, x0, hf):
-    """Solve the linear two-point difference system by the paper's sweep.
-
-    Parameters
-    ----------
-    a : array_like, shape (N, 4, 4)
-        ``a[n]`` is A_n.
-    g : array_like, shape (N, 4)
-        ``g[n]`` is g_n.
-    h0, v0, x0, hf : float
-        u1(0), u3(0), u4(0), u1(N).
-
-    Returns
-    -------
-    ndarray, shape (4, N + 1)
-        u, one row per component (u1..u4), one column per step n = 0..N.
-
-    Raises
-    ------
-    SingularStepError
-        When a pivot is zero (the system does not determine u by this sweep).
-    """
-    a = np.ascontiguousarray(a, dtype=float)
-    g = np.ascontiguousarray(g, dtype=float)
-    big_n = a.shape[0]
-    if a.shape != (big_n, 4, 4) or g.shape != (big_n, 4) or big_n < 1:
-        raise ValueError(f'a must have shape (N, 4, 4) and g (N, 4), got {a.shape} and {g.shape}')
-    m = np.zeros((big_n + 1, 4))
-    z = np.zeros((big_n + 1, 4))
-    failed = _forward_all(a, g, float(h0), float(v0), float(x0), m, z)
-    if failed >= 0:
-        raise SingularStepError(int(failed))
-    u = np.zeros((4, big_n + 1))
-    back_substitute(m, z, float(h0), float(v0), float(x0), float(hf), u, np.empty(4))
-    return u
