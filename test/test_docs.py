@@ -1,6 +1,6 @@
 """docs/interface.md against the code's tables: a field, parameter or key without its row fails.
 
-And the links between the README, CONTRIBUTING and docs/ lead to pages that exist.
+And the links between the README, CONTRIBUTING and docs/ lead to pages and headings that exist.
 """
 
 import pathlib
@@ -82,9 +82,55 @@ def test_the_trajectory_layout_is_the_one_written():
         assert f'label: "{label.replace("7", "<number>")}"' in text, label
 
 
-@pytest.mark.parametrize('page', ['README.md', 'CONTRIBUTING.md', *(
-    str(p.relative_to(ROOT)) for p in sorted((ROOT / 'docs').glob('*.md')))])
-def test_links_lead_to_pages_that_exist(page):
+PAGES = ['README.md', 'CONTRIBUTING.md',
+         *(str(p.relative_to(ROOT)) for p in sorted((ROOT / 'docs').glob('*.md')))]
+
+
+def prose(text):
+    """Return ``text`` without its fenced code blocks (no links or headings there)."""
+    return re.sub(r'^```.*?^```[^\n]*$', '', text, flags=re.M | re.S)
+
+
+def anchors(path):
+    """Return the anchors GitHub gives the headings of the markdown page ``path``.
+
+    Lowercase, punctuation other than '-' and '_' dropped, spaces to '-'; a
+    repeated anchor gets '-1', '-2', ... as GitHub numbers them.
+    """
+    seen = {}
+    for title in re.findall(r'^#{1,6} +(.+?) *#* *$', prose(path.read_text()), re.M):
+        title = re.sub(r'\[([^]]*)\]\([^)]*\)', r'\1', title)      # a link: its text
+        anchor = re.sub(r'[^\w\- ]', '', title.lower()).replace(' ', '-')
+        count = seen.get(anchor, 0)
+        seen[anchor] = count + 1
+        yield anchor if count == 0 else f'{anchor}-{count}'
+
+
+@pytest.mark.parametrize('page', PAGES)
+def test_links_lead_to_pages_and_headings_that_exist(page):
     path = ROOT / page
-    for target in re.findall(r'\]\(([^)#]+\.md)(?:#[^)]*)?\)', path.read_text()):
-        assert (path.parent / target).is_file(), f'{page} links to a missing {target}'
+    for target in re.findall(r'\]\(([^)\s]+)\)', prose(path.read_text())):
+        if re.match(r'[a-z]+:', target):
+            continue                                    # https:, mailto: ...
+        name, _, anchor = target.partition('#')
+        linked = (path.parent / name).resolve() if name else path
+        assert linked.exists(), f'{page} links to a missing {name}'
+        if anchor:
+            assert anchor in set(anchors(linked)), f'{page} links to a missing #{anchor} of {name}'
+
+
+@pytest.mark.parametrize('page', PAGES)
+def test_other_sections_are_named_by_links(page):
+    """A section of another page is a link to it, not a title in quotes."""
+    quoted = re.findall(r'\(see "[^"]+"[^)]*\)', prose((ROOT / page).read_text()))
+    assert not quoted, f'{page} names sections without linking them: {quoted}'
+
+
+def test_anchors_are_made_as_github_makes_them(tmp_path):
+    page = tmp_path / 'page.md'
+    page.write_text('# Title\n\n## Install and first start: `python b/c.py --rounds 4 ../base`\n'
+                    '```sh\n# not a heading\n```\n## Services `~/reach` and `~/envelope`\n'
+                    '## Title\n')
+    assert list(anchors(page)) == [
+        'title', 'install-and-first-start-python-bcpy---rounds-4-base',
+        'services-reach-and-envelope', 'title-1']
