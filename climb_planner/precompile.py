@@ -48,10 +48,6 @@ KERNELS = (
     ('numerics.schemes', '_scaled', ('f8, UniTuple(f8, 4)',), 0.1),
     ('numerics.schemes', '_finish', ('f8[::1], UniTuple(f8, 4), f8[:, ::1], f8[::1]',), 0.1),
     ('numerics.schemes', '_add_scaled', ('UniTuple(f8, 4), f8, UniTuple(f8, 4)',), 0.1),
-    ('numerics.schemes', '_chain_row', ('UniTuple(f8, 3), UniTuple(UniTuple(f8, 3), 4), f8',),
-     0.1),
-    ('numerics.schemes', '_chain',
-     ('UniTuple(UniTuple(f8, 3), 4), UniTuple(UniTuple(f8, 3), 4), f8',), 0.1),
     ('numerics.schemes', '_times', ('UniTuple(f8, 3), UniTuple(f8, 3), UniTuple(f8, 3), '
                                     'UniTuple(f8, 3)',), 0.1),
     ('numerics.schemes', 'rk8_step', (_RK8_STEP.format(True), _RK8_STEP.format(False)), 0.9),

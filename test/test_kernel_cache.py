@@ -278,7 +278,7 @@ def test_the_table_lists_callees_before_their_callers():
     for position, name in enumerate(order):
         assert precompile.callees(table[name], table) <= set(order[:position]), name
     assert precompile.callees(table['numerics.schemes.prolong_rk8'], table) == {
-        'numerics.schemes.rk8_step'}
+        'numerics.schemes.march'}
     assert precompile.callees(table['numerics.newton._newton'], table) >= {
         'numerics.newton._linearise_rk8', 'numerics.sweep.back_substitute'}  # inlined passes
     lists, seconds = precompile.schedule(2)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .climbs import PROXY_STEP
+from .climbs import proxy_nodes
 from .landscape import final_altitudes, local_folds, survey
 from .resolve import RESOLVED_HORIZON
 from .schemes import RK8
@@ -40,7 +40,7 @@ def checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest, doublings=M
     followed on the last grid (``_confirm``).
     """
     count = h0.shape[0]
-    nodes = np.maximum(2, np.ceil(horizon / PROXY_STEP)).astype(np.int64)
+    nodes = np.array([proxy_nodes(value) for value in horizon], dtype=np.int64)
     first_nodes = nodes.copy()
     result = survey(RK8, constants, h0, v0, x0, horizon, nodes)
     result.update({'error': np.full(count, math.nan), 'met': np.zeros(count, bool)})

@@ -104,6 +104,16 @@ class AircraftParameters:
 
 PAPER_AIRCRAFT = AircraftParameters()
 
+
+def checked_aircraft(aircraft):
+    """Return ``aircraft`` (None: ``PAPER_AIRCRAFT``); ValueError if it is not one."""
+    if aircraft is None:
+        return PAPER_AIRCRAFT
+    if not isinstance(aircraft, AircraftParameters):
+        raise ValueError(f'aircraft must be an AircraftParameters, got {type(aircraft).__name__}')
+    return aircraft
+
+
 #: What each constant is, with its unit (for parameter descriptions and --help).
 AIRCRAFT_DESCRIPTIONS = {
     'mass': 'm_f, mass as the paper uses it in the equations of motion (> 0)',

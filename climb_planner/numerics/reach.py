@@ -12,7 +12,7 @@ import numpy as np
 
 from .checked import checked_survey
 from .inputs import check_input
-from .model import AircraftParameters, PAPER_AIRCRAFT
+from .model import AircraftParameters, checked_aircraft
 from .resolve import RESOLVED_HORIZON
 from .rules import positive, real
 
@@ -79,14 +79,6 @@ def _accuracy(accuracy):
     return value
 
 
-def _constants(aircraft):
-    if aircraft is None:
-        return PAPER_AIRCRAFT.kernel_constants()
-    if not isinstance(aircraft, AircraftParameters):
-        raise ValueError(f'aircraft must be an AircraftParameters, got {type(aircraft).__name__}')
-    return aircraft.kernel_constants()
-
-
 def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: float = 0.0,
                    initial_x: float = 0.0, accuracy: float = DEFAULT_ACCURACY,
                    aircraft: Optional[AircraftParameters] = None) -> Band:
@@ -99,7 +91,7 @@ def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: fl
     input (the field and its rule).
     """
     fields = checked_survey(
-        _constants(aircraft), *(np.array([value]) for value in (
+        checked_aircraft(aircraft).kernel_constants(), *(np.array([value]) for value in (
             check_input('initial_altitude', initial_altitude),
             check_input('initial_speed', initial_speed), check_input('initial_x', initial_x),
             _horizon('horizon', horizon))), _accuracy(accuracy), lowest=True)
@@ -193,7 +185,7 @@ def shortest_horizon(target_altitude: float, initial_speed: float, *,
     """
     limit = _horizon('limit', limit)
     horizon, gamma0 = shortest_horizons(
-        _constants(aircraft), *(np.array([value]) for value in (
+        checked_aircraft(aircraft).kernel_constants(), *(np.array([value]) for value in (
             check_input('target_altitude', target_altitude),
             check_input('initial_speed', initial_speed),
             check_input('initial_altitude', initial_altitude),
@@ -274,7 +266,7 @@ def envelope(speeds: Sequence[float], horizons: Sequence[float], *,
     h0 = check_input('initial_altitude', initial_altitude)
     x0 = check_input('initial_x', initial_x)
     accuracy = _accuracy(accuracy)
-    constants = _constants(aircraft)
+    constants = checked_aircraft(aircraft).kernel_constants()
     v0, tf = (a.ravel() for a in np.meshgrid(speeds, horizons, indexing='ij'))
     fields = checked_survey(constants, np.full(v0.shape, h0), v0, np.full(v0.shape, x0), tf,
                             accuracy, lowest=False)

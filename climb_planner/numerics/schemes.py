@@ -152,22 +152,11 @@ def _add_scaled(x, s, y):
 
 
 @kernel
-def _chain_row(row, dk, c_d):
-    """One row of ``J (I + c_d dk)`` over the columns h, gamma, V (``row``: J's row)."""
-    return (row[0] + c_d * (row[0] * dk[0][0] + row[1] * dk[1][0] + row[2] * dk[2][0]),
-            row[1] + c_d * (row[0] * dk[0][1] + row[1] * dk[1][1] + row[2] * dk[2][1]),
-            row[2] + c_d * (row[0] * dk[0][2] + row[1] * dk[1][2] + row[2] * dk[2][2]))
-
-
-@kernel
-def _chain(jac, dk, c_d):
-    """``jac (I + c_d dk)``: the chain rule through one RK4 stage (rows as ``jac``).
-
-    f does not depend on x, so neither does any stage: only the h, gamma and V
-    rows of dk enter, and the x column of the result is zero.
-    """
-    return (_chain_row(jac[0], dk, c_d), _chain_row(jac[1], dk, c_d),
-            _chain_row(jac[2], dk, c_d), _chain_row(jac[3], dk, c_d))
+def _times(row, d0, d1, d2):
+    """Return a row of J times the 3 x 3 ds given by its rows d0, d1, d2 (h, gamma, V)."""
+    return (row[0] * d0[0] + row[1] * d1[0] + row[2] * d2[0],
+            row[0] * d0[1] + row[1] * d1[1] + row[2] * d2[1],
+            row[0] * d0[2] + row[1] * d1[2] + row[2] * d2[2])
 
 
 @kernel(inline=True)
@@ -176,7 +165,8 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
 
     Phi(u) = u + d (k1 + 2 k2 + 2 k3 + k4) / 6 with k1 = f(u), k2 = f(u + d k1 / 2),
     k3 = f(u + d k2 / 2), k4 = f(u + d k3); dPhi/du follows the stages:
-    dk_i = J(stage_i) (I + c_i d dk_{i-1}). Parameters as for ``euler_step``.
+    dk_i = J(stage_i) ds_i, ds_i = I + c_i d dk_{i-1}, over the h, gamma, V
+    columns (f ignores x: so does every stage). Parameters as for ``euler_step``.
     """
     stage = (u_n[0], u_n[1], u_n[2])        # h, gamma, V of the stage (f ignores x)
     increment = (0.0, 0.0, 0.0, 0.0)
@@ -186,8 +176,14 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
         weight = d / 6.0 if i == 0 or i == 3 else d / 3.0
         k_i, jac = rhs_and_jacobian(stage[0], stage[1], stage[2], constants)
         if linearise:
-            # dk_i = J (I + c d dk_{i-1}), c d the stage's step from u_n.
-            dk = jac if i == 0 else _chain(jac, dk, d if i == 3 else 0.5 * d)
+            if i > 0:                       # dk_i = J ds_i, c the stage's step from u_n
+                c = d if i == 3 else 0.5 * d
+                d0 = (1.0 + c * dk[0][0], c * dk[0][1], c * dk[0][2])
+                d1 = (c * dk[1][0], 1.0 + c * dk[1][1], c * dk[1][2])
+                d2 = (c * dk[2][0], c * dk[2][1], 1.0 + c * dk[2][2])
+                jac = (_times(jac[0], d0, d1, d2), _times(jac[1], d0, d1, d2),
+                       _times(jac[2], d0, d1, d2), _times(jac[3], d0, d1, d2))
+            dk = jac
             for k in range(4):
                 for j in range(3):
                     a[k, j] = (0.0 if i == 0 else a[k, j]) + weight * dk[k][j]
@@ -198,14 +194,6 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
         phi[k] = u_n[k] + increment[k]
     if linearise:
         _finish(u_n, increment, a, g)
-
-
-@kernel
-def _times(row, d0, d1, d2):
-    """Return a row of J times the 3 x 3 ds given by its rows d0, d1, d2 (h, gamma, V)."""
-    return (row[0] * d0[0] + row[1] * d1[0] + row[2] * d2[0],
-            row[0] * d0[1] + row[1] * d1[1] + row[2] * d2[1],
-            row[0] * d0[2] + row[1] * d1[2] + row[2] * d2[2])
 
 
 @kernel     # not IR-inlined like the other steps: its 4 callers share one compiled copy
@@ -313,22 +301,17 @@ def prolong_rk8(coarse, out, d, constants):
     """Fill ``out`` (N + 1 samples) from ``coarse`` (M + 1 samples, M dividing N).
 
     The coarse samples where they fall, and between them the ``rk8`` steps of d
-    marched from each: the ladder's guess for ``rk8`` (``guess``).
+    marched from each (``march``): the ladder's guess for ``rk8`` (``guess``).
     """
     ratio = (out.shape[1] - 1) // (coarse.shape[1] - 1)
-    u_n = np.empty(4)
-    phi = np.empty(4)
-    a = np.empty((4, 4))
-    g = np.empty(4)
-    scratch = np.empty(STEP_SCRATCH)
+    path = np.empty((4, ratio))
+    slope = ratio < 0           # False, as a variable: a literal would compile ``march`` again
     for n in range(coarse.shape[1] - 1):
+        path[:, :] = math.nan               # what a march that stops early leaves
+        march(RK8, coarse[1, n], coarse[0, n], coarse[2, n], coarse[3, n], d, ratio - 1,
+              constants, slope, path)
         for k in range(4):
-            u_n[k] = coarse[k, n]
-            out[k, ratio * n] = u_n[k]
-        for s in range(1, ratio):
-            rk8_step(u_n, d, constants, phi, a, g, False, scratch)
-            for k in range(4):
-                u_n[k] = phi[k]
-                out[k, ratio * n + s] = phi[k]
+            for s in range(ratio):
+                out[k, ratio * n + s] = path[k, s]
     for k in range(4):
         out[k, out.shape[1] - 1] = coarse[k, coarse.shape[1] - 1]

@@ -22,7 +22,7 @@ import numpy as np
 from . import accuracy as accuracy_module, climbs, landscape, resolve
 from .guess import companion_nodes, ladder, resample, warm_start, WARM_START_RESIDUAL
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
-from .model import AircraftParameters, PAPER_AIRCRAFT
+from .model import AircraftParameters, checked_aircraft
 from .newton import Outcome, relative_residual, run_newton
 from .reach import reachable_from
 from .result import (BEYOND_RESOLVED, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
@@ -309,10 +309,7 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         On invalid input, naming the argument and the rule it breaks.
     """
     started = time.perf_counter()
-    if aircraft is None:
-        aircraft = PAPER_AIRCRAFT
-    elif not isinstance(aircraft, AircraftParameters):
-        raise ValueError(f'aircraft must be an AircraftParameters, got {type(aircraft).__name__}')
+    aircraft = checked_aircraft(aircraft)
     if initial_guess is not None and not isinstance(initial_guess, ClimbSolution):
         raise ValueError('initial_guess must be a ClimbSolution, got '
                          f'{type(initial_guess).__name__}')
