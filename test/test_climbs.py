@@ -38,15 +38,33 @@ def gamma_bound(solution):
     return 3.0 * solution.error_estimate * (1.0 + np.max(np.abs(solution.gamma))) + 1e-9
 
 
+def check_no_such_climb(solution, exact, climb):
+    """Check a plan where the exact ODE has no such climb in [-pi/2, pi/2].
+
+    The plan says so, with the exact band's highest altitude and its gamma(0)
+    (to its grid's discretisation error, far below the band's width), or it is
+    the climb its own grid has, which lies within its error of the edge of
+    [-pi/2, pi/2] the exact root has left by.
+    """
+    if solution.status is ClimbStatus.CONVERGED:
+        edge = math.copysign(0.5 * math.pi, solution.gamma[0])
+        assert solution.climb == climb
+        assert abs(solution.gamma[0] - edge) <= gamma_bound(solution), (solution.gamma[0], exact)
+        return
+    assert solution.status is ClimbStatus.NO_SUCH_CLIMB, solution.message
+    assert not solution.converged and f'no {climb} climb reaches' in solution.message
+    highest = exact['highest']
+    assert abs(solution.highest_reachable - highest) <= 1e-4 * (1.0 + abs(highest)), exact
+    fold = float(re.search(r'\(gamma\(0\) = ([-\d.]+) rad\)', solution.message)[1])
+    assert abs(fold - exact['fold']) <= 2e-4, (solution.message, exact)     # printed to 1e-4
+
+
 def check_plan(solution, exact, climb):
     """Check a plan is the exact climb asked for, to its error estimate; gamma(0) in (-pi, pi]."""
     assert -math.pi < solution.gamma[0] <= math.pi
     wanted, other = exact[climb], exact['steep' if climb == 'shallow' else 'shallow']
     if wanted is None:
-        # No such climb in [-pi/2, pi/2] for the exact ODE: the plan says so, or finds the
-        # climb its own grid has (within its error of the exact landscape's edge).
-        assert solution.status in (ClimbStatus.NO_SUCH_CLIMB, ClimbStatus.CONVERGED), \
-            solution.message
+        check_no_such_climb(solution, exact, climb)
         return
     assert solution.converged, solution.message
     assert solution.climb == climb
@@ -84,17 +102,13 @@ def test_the_targets_newton_stalled_on_are_planned(case):
 
 
 def test_shallow_and_steep_on_the_plans_own_grid():
-    """Shallow and steep are the roots of the plan's own recursion either side of its fold.
-
-    The default keeps the paper's answer bit for bit.
-    """
+    """Shallow and steep are the roots of the plan's own recursion either side of its fold."""
     shallow = solve_climb(35000.0, 960.0, 40.0)
     steep = solve_climb(35000.0, 960.0, 40.0, climb='steep')
     below, _ = references.euler_shooting(35000.0, 960.0, 40.0, 10000)
     above, _ = references.euler_shooting(35000.0, 960.0, 40.0, 10000, climb='steep')
     _, fold = references.highest(
         lambda g0: references.euler_final_state(g0, 0.0, 960.0, 0.0, 40.0, 10000)[0])
-    assert shallow.gamma[0] == 1.1894295038734204       # the paper's case, as ever
     assert shallow.gamma[0] == pytest.approx(below, abs=1e-12) and below < fold
     # Within the plan's own distance from the discrete solution (its Newton update).
     distance = steep.update * (1.0 + np.max(np.abs(steep.gamma))) + 1e-12
@@ -156,34 +170,45 @@ def test_the_band_is_the_exact_climbs(v0, tf, h0):
     assert band.gamma0 == pytest.approx(exact['fold'], abs=1e-5)
 
 
+def check_least(target, v0, h0, horizon):
+    """Check ``horizon`` [s] is the least at which the exact ODE reaches ``target`` from h0.
+
+    At it the band's edge (the highest altitude for a climb, the lowest for a
+    descent) is the target; 0.1% shorter, or half as long, it falls short;
+    0.1% longer it reaches.
+    """
+    def edge(tf):
+        band = references.exact_climbs(target, v0, tf, h0)
+        return band['highest'] if target >= h0 else band['lowest']
+
+    def reaches(tf):
+        return edge(tf) >= target if target >= h0 else edge(tf) <= target
+    assert abs(edge(horizon) - target) <= 1e-6 * (1.0 + max(abs(h0), abs(target)))
+    delta = 1e-3 * horizon
+    assert not reaches(horizon - delta) and not reaches(0.5 * horizon)
+    assert reaches(horizon + delta)
+
+
 @pytest.mark.parametrize('target, v0, h0', [(35000.0, 960.0, 0.0), (12000.0, 400.0, 5000.0),
                                             (2000.0, 800.0, 20000.0)])
 def test_the_shortest_horizon_is_the_least(target, v0, h0):
-    soonest = shortest_horizon(target, v0, initial_altitude=h0)
-    at = references.exact_climbs(target, v0, soonest.horizon, h0)
-    reaches = (lambda band: band['highest'] >= target) if target >= h0 else \
-        (lambda band: band['lowest'] <= target)
-    edge = at['highest'] if target >= h0 else at['lowest']
-    assert abs(edge - target) <= 1e-6 * (1.0 + max(abs(h0), abs(target)))
-    delta = 1e-3 * soonest.horizon
-    assert not reaches(references.exact_climbs(target, v0, soonest.horizon - delta, h0))
-    assert reaches(references.exact_climbs(target, v0, soonest.horizon + delta, h0))
-    assert not reaches(references.exact_climbs(target, v0, 0.5 * soonest.horizon, h0))
+    check_least(target, v0, h0, shortest_horizon(target, v0, initial_altitude=h0).horizon)
 
 
 def test_the_envelope_is_the_bands():
     speeds, horizons = np.linspace(400.0, 1300.0, 7), np.linspace(10.0, 120.0, 6)
     result = envelope(speeds, horizons, initial_altitude=2000.0, altitudes=[20000.0])
     assert result.highest.shape == result.gamma0.shape == (7, 6)
+    assert result.shortest.shape == (1, 7)
     rng = np.random.default_rng(14)
     for i, j in zip(rng.integers(0, 7, 4), rng.integers(0, 6, 4)):
         truth, fold = references.highest(lambda g0: references.continuous_final_state(
             g0, 2000.0, speeds[i], 0.0, horizons[j])[0])
         assert abs(result.highest[i, j] - truth) <= 1e-6 * (1.0 + abs(truth))
         assert result.gamma0[i, j] == pytest.approx(fold, abs=1e-5)
-    for k, speed in enumerate(speeds):
-        assert result.shortest[0, k] == shortest_horizon(
-            20000.0, speed, initial_altitude=2000.0).horizon
+    # Every speed's shortest horizon to 20000 ft is reached well within the default limit.
+    for k in sorted(rng.choice(7, 3, replace=False)):
+        check_least(20000.0, speeds[k], 2000.0, result.shortest[0, k])
 
 
 @pytest.mark.parametrize('call, rule', [

@@ -93,13 +93,31 @@ def test_a_pivot_whose_inverse_overflows_is_singular():
     assert solve_climb(35000.0, 1e-310, 40.0, nodes=100).status is ClimbStatus.UNREACHABLE
 
 
-def test_a_failed_coarse_grid_restarts_the_ladder_and_the_plan_still_converges():
-    """1300 ft/s for 600 s: a coarse grid fails, the bound is checked, the plan converges."""
+def test_a_failed_coarse_grid_restarts_the_ladder_and_the_plan_still_converges(monkeypatch):
+    """1300 ft/s for 600 s, where a coarse grid of the ladder fails: the plan is still a root.
+
+    A root of the plan's own recursion: Euler marched again from its gamma(0)
+    (``references.euler_final_state``) ends on the target with its final state,
+    and the paper's formulas leave no residual. (Which climb it is goes
+    unasserted: beyond 300 s the surveys are not held resolved.)
+    """
     target, speed, horizon = 5647.4, 1300.0, 600.0
+    failed = []
+
+    def recording(problem_, u, quadratic_constant):
+        outcome = run_newton(problem_, u, quadratic_constant)
+        if u.shape[1] - 1 < 2000 and outcome.status is not ClimbStatus.CONVERGED:
+            failed.append(u.shape[1] - 1)
+        return outcome
+    monkeypatch.setattr(solver, 'run_newton', recording)
+    monkeypatch.setattr('climb_planner.numerics.guess.run_newton', recording)
     solution = solve_climb(target, speed, horizon, nodes=2000)
+    assert failed, 'the case no longer fails on a coarse grid: it tests nothing here'
     assert solution.converged, solution.message
-    assert solution.highest_reachable is not None        # computed: a coarse grid failed
-    assert solution.highest_reachable > target
+    final = references.euler_final_state(solution.gamma[0], 0.0, speed, 0.0, horizon, 2000)
+    assert final[0] == pytest.approx(target, abs=1e-4)
+    assert [solution.state(-1)[name] for name in ('gamma', 'V', 'x')] == pytest.approx(
+        list(final[1:]), rel=1e-9)
     u = np.array([solution.h, solution.gamma, solution.V, solution.x])
     assert euler_residual(u, horizon) <= 1e-10 and solution.h[-1] == target
     assert solution.error_estimate > 0
