@@ -122,8 +122,9 @@ def test_a_second_signal_during_the_stop_changes_nothing(program, number, gap):
     assert status == 0 and not any(fault in out + err for fault in FAULTS), (status, err)
 
 
-#: Cold starts stopped at a random moment each, SIGINT and SIGTERM alternating.
-RANDOM_STOPS = 30
+#: Cold starts stopped at a random moment each, SIGINT and SIGTERM alternating, the ways of
+#: sending them alternating too (a new seed each run: benchmarks/stress_stops.py runs 300).
+RANDOM_STOPS = int(os.environ.get('CLIMB_PLANNER_RANDOM_STOPS', '8'))
 #: What must never be in the output of a node that was stopped.
 FAULTS = ('Traceback', 'Exception ignored', 'Fatal Python error', 'Segmentation', 'core dumped')
 
