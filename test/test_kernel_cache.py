@@ -8,7 +8,6 @@ import stat
 import subprocess
 import sys
 import threading
-import time
 
 from climb_planner import _jit, PAPER_AIRCRAFT, precompile
 from climb_planner.numerics.schemes import EULER
@@ -159,51 +158,62 @@ def test_every_kernel_releases_the_gil():
     assert all(k.targetoptions.get('nogil') for k in kernels)
 
 
-def _progress_beside(kernel, args):
-    """Count how far another Python thread gets while ``kernel(*args)`` runs in this one."""
-    counts, done = [0], [False]
+def _seen_half_written(kernels, args, wanted, most):
+    """Call each of ``kernels`` in turn, again and again; count calls seen half-written.
 
-    def count():
+    Each call gets a fresh forward-coefficient array m (NaN until written;
+    the pass writes its rows in order, the last at its last step). Another
+    Python thread looks at m all the while: row 1 written but row N not yet is
+    a moment inside the call, which Python code sees only if the kernel let go
+    of the GIL. Returns, per kernel, how many of its calls were seen so, after
+    rounds of calls until the first kernel's reach ``wanted`` or ``most`` rounds.
+    """
+    current, seen, done = [None], [set() for _ in kernels], [False]
+
+    def look():
         while not done[0]:
-            counts[0] += 1
-    thread = threading.Thread(target=count)
-    thread.start()
-    while counts[0] == 0:
-        time.sleep(0)
-    before = counts[0]
-    kernel(*args)
-    progress = counts[0] - before
-    done[0] = True
-    thread.join()
-    return progress
+            call = current[0]
+            if call is not None:
+                index, which, m = call
+                if m[1, 1] == m[1, 1] and m[-1, 1] != m[-1, 1]:    # not NaN, NaN
+                    seen[which].add(index)
+    watcher = threading.Thread(target=look)
+    watcher.start()
+    try:
+        for index in range(most):
+            for which, kernel in enumerate(kernels):
+                m = np.full((args[0].shape[1], 4), np.nan)
+                current[0] = (index, which, m)
+                kernel(*args[:6], m, *args[7:])
+                current[0] = None
+                assert np.isfinite(m[-1, 1])             # the pass ran to its last step
+            if len(seen[0]) >= wanted:
+                break
+    finally:
+        done[0] = True
+        watcher.join()
+    return [len(calls) for calls in seen]
 
 
 @needs_numba
 def test_a_long_kernel_lets_other_python_threads_run():
-    """While a 10^6-step plan's linearising pass runs, another thread keeps counting.
+    """While a 10^6-step plan's linearising pass runs, another Python thread runs.
 
-    The control is the same kernel compiled with ``nogil=False``: during it the
-    other thread gets at most the switch interval before the call (and, now and
-    then, the one it was in: hence the medians of five calls each).
+    The control is the same kernel compiled with ``nogil=False``, called in
+    turn with it: during the control no Python code runs anywhere, so its
+    half-written arrays are never seen, however the machine is loaded.
     """
     import numba
     from climb_planner.numerics import newton
     from climb_planner.numerics.guess import straight_line_guess
     nodes = 1_000_000
     args = (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes), 40.0 / nodes,
-            PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, np.empty((nodes + 1, 4)),
+            PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, None,
             np.empty((nodes + 1, 4)), np.empty(4), np.empty(4))
     ours = newton.LINEARISING_PASSES[EULER]
     holding = numba.njit(nogil=False, error_model='numpy')(ours.py_func)
-    holding(*args)                              # compiled before it is timed
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(1e-4)
-    try:
-        released = sorted(_progress_beside(ours, args) for _ in range(5))
-        held = sorted(_progress_beside(holding, args) for _ in range(5))
-    finally:
-        sys.setswitchinterval(interval)
-    assert released[2] > 20 * held[2], (released, held)        # the medians
+    released, held = _seen_half_written((ours, holding), args, wanted=3, most=200)
+    assert released >= 3 and held == 0, (released, held)
 
 
 def copy_package(target):
