@@ -3,7 +3,7 @@
     python benchmarks/bench_cold_start.py [--rounds 5] [CHECKOUT ...]
 
 Each round, for this checkout and each CHECKOUT given (another revision's tree,
-e.g. from ``git worktree add /tmp/base <revision>``), in alternating order:
+e.g. from ``git worktree add ../base <revision>``), in alternating order:
 
 - a copy of the tree as a fresh clone has it (no build folders, no caches), and
   a fresh venv whose dependencies are those of ``requirements.txt``, installed

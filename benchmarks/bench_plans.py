@@ -3,7 +3,7 @@
     python benchmarks/bench_plans.py [--rounds 6] [--batch 20] [CHECKOUT ...]
 
 Each round runs, for this checkout and each CHECKOUT given (another revision's
-tree, e.g. from ``git worktree add /tmp/base <revision>``), one fresh process
+tree, e.g. from ``git worktree add ../base <revision>``), one fresh process
 that imports that tree's ``solve_climb``, warms it up (its kernel cache is the
 tree's own), then times every case of CASES as the best of five batches of
 ``--batch`` plans [us a plan]. The order of the checkouts alternates from round

@@ -15,9 +15,9 @@ Convergence is judged in the max-norm relative to each state's scale
 The solve has converged when the iterate is within ``tolerance`` of the
 discrete solution and its residual is at most ``residual_tolerance``. Newton
 converges quadratically: ``update_{k+1} <= c update_k^2`` near the solution,
-with ``c`` a property of the problem, not of the grid (measured: 0.5-1.1 on
-the paper case at 156, 1250 and 10^4 steps), so the distance of u_k from the
-discrete solution, about ``update_{k+1}``, is predicted by ``c update_k^2``.
+with ``c`` a property of the problem, not of the grid (the paper case's is of
+order 1 on every grid), so the distance of u_k from the discrete solution,
+about ``update_{k+1}``, is predicted by ``c update_k^2``.
 ``c`` is the largest ``update_k / update_{k-1}^2`` observed (over full steps
 above rounding, on the coarse grids too). The iterate is accepted without
 another linearisation when ``QUADRATIC_SAFETY c update_k^2 <= tolerance`` (or

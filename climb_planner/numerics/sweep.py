@@ -89,8 +89,9 @@ def _forward_step(n, a, g, h0, v0, x0, m, z):
 #: The forward step as a kernel its callers call: LLVM does not inline it (its arrays,
 #: unpacked, make forty arguments).
 forward_step = kernel(_forward_step)
-#: The same step IR-inlined into its caller, for the Euler linearising pass: that pass, the
-#: cheapest, runs 7% faster so; in the others the gain does not pay for the compile time.
+#: The same step IR-inlined into its caller, for the Euler linearising pass: the cheapest
+#: pass, where the call is a visible part of a step; in the others the step's own work hides
+#: it, and a second inlined copy of the sweep would only add to their compile time.
 forward_step_inlined = kernel(inline=True)(_forward_step)
 
 
