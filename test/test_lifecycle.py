@@ -78,8 +78,12 @@ def test_script_started_node_stops_cleanly(tmp_path, mode, k):
     done, log = run_script(tmp_path, name, MODES[mode][1])
     assert 'ready' in log, log
     assert done.returncode == 0 and done.stdout.strip().endswith('exit=0'), (done, log)
-    for sign in ('Traceback', 'Segmentation', 'core dumped', 'RCLError', 'Error'):
-        assert sign not in log + done.stderr, log + done.stderr
+    text = log + done.stderr
+    assert not any(fault in text for fault in FAULTS + ('RCLError',)), text
+    # ROS's ERROR and FATAL lines; Fast DDS's own lines ('[RTPS_TRANSPORT_SHM Error] ...',
+    # from its shared memory) are no fault of the node's.
+    assert not [line for line in text.splitlines()
+                if '[ERROR] [' in line or '[FATAL] [' in line], text
 
 
 @pytest.mark.parametrize('number', [signal.SIGINT, signal.SIGTERM])
