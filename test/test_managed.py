@@ -14,10 +14,13 @@ from climb_planner.precompile import KERNELS
 from climb_planner.ros import messages
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
+from nav_msgs.msg import Path
 import numpy as np
 import pytest
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosnode import DOUBLE, lifecycle_command, PAPER, PlannerClient, PlannerProcess
 from rosnode import raw_parameter, tool_command
+from std_msgs.msg import Float64MultiArray
 from test_lifecycle import FAULTS, processes_with
 
 
@@ -59,6 +62,16 @@ def test_a_plan_is_served_in_the_active_state_only(managed):
     assert tester.get_parameter('nodes').integer_value == 10000
     assert managed.transition('configure') and managed.state() == 'inactive'
     assert tester.client.wait_for_service(timeout_sec=30.0)
+    # Every message on the topics, from a queue that keeps them all, matched with the
+    # node's writers before the refused request: a message for it arrives before plan 1's.
+    received = {'trajectory': [], 'path': []}
+    kept = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    readers = [tester.node.create_subscription(kind, f'/climb_planner/{name}',
+                                               received[name].append, kept)
+               for kind, name in ((Float64MultiArray, 'trajectory'), (Path, 'path'))]
+    assert tester.spin_until(lambda: all(r.get_publisher_count() for r in readers))
     refused = tester.plan(PAPER)
     assert not refused.successful and 'planner is inactive' in refused.reason
     assert managed.transition('activate') and managed.state() == 'active'
@@ -71,8 +84,13 @@ def test_a_plan_is_served_in_the_active_state_only(managed):
     trajectory = next(m for m in tester.trajectories if messages.trajectory_plan(m) == number)
     published = messages.solution_from_messages(result.reason, trajectory)
     np.testing.assert_array_equal(published.gamma, solve_climb(**PAPER).gamma)
-    # Nothing was published for the refused request: the only trajectory is plan 1's.
-    assert messages.parse_reason(result.reason)['plan'] == '1'
+    # Nothing was published for the refused request: once plan 1's messages are here, they
+    # are all there is.
+    assert tester.spin_until(lambda: any(messages.trajectory_plan(m) == number
+                                         for m in received['trajectory']) and received['path'])
+    assert [messages.trajectory_plan(m) for m in received['trajectory']] == [number]
+    assert len(received['path']) == 1
+    assert number == 1
     assert managed.transition('deactivate') and managed.state() == 'inactive'
     assert 'planner is inactive' in tester.plan(PAPER).reason
     assert managed.transition('cleanup') and managed.state() == 'unconfigured'
