@@ -10,6 +10,7 @@ from climb_planner.ros.node import LATCHED, REQUESTS
 import pytest
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 import references
 from rosnode import DOUBLE, PAPER, raw_parameter, running_planner, STRING
 from std_msgs.msg import Float64MultiArray
@@ -19,14 +20,20 @@ from std_msgs.msg import Float64MultiArray
 def planner(ros):
     with running_planner() as (process, tester):
         tester.maps = []
-        tester.node.create_subscription(Float64MultiArray, '/climb_planner/envelope',
-                                        tester.maps.append, LATCHED)
+        # LATCHED, but keeping every map: none is dropped for a later one before it is read.
+        maps = tester.node.create_subscription(Float64MultiArray, '/climb_planner/envelope',
+                                               tester.maps.append, KEPT)
+        assert tester.spin_until(lambda: maps.get_publisher_count() > 0)     # matched
         tester.questions = {name: tester.node.create_client(
             SetParametersAtomically, f'/climb_planner/{name}', qos_profile=REQUESTS)
             for name in ('reach', 'envelope')}
         for client in tester.questions.values():
             assert client.wait_for_service(timeout_sec=30.0)
         yield process, tester
+
+
+KEPT = QoSProfile(depth=100, history=LATCHED.history, reliability=LATCHED.reliability,
+                  durability=LATCHED.durability)
 
 
 def ask(tester, name, inputs=None, parameters=None):
@@ -121,8 +128,13 @@ def test_bad_questions_are_refused_and_publish_nothing(planner, name, parameters
     assert not result.successful
     assert result.reason.startswith('invalid request: ')
     assert __import__('re').search(rule, result.reason), result.reason
-    tester.spin_until(lambda: False, timeout=0.3)
-    assert len(tester.maps) == before
+    # A good map after it: one writer, reliable, in order: once it is here, any map the
+    # refused question published is here too.
+    good = ask(tester, 'envelope', {'speeds': [900.0], 'horizons': [20.0]})
+    assert good.successful, good.reason
+    assert tester.spin_until(lambda: len(tester.maps) > before and feasibility.envelope_arrays(
+        tester.maps[-1])[:2] == ([900.0], [20.0]))
+    assert len(tester.maps) == before + 1
 
 
 def test_the_climb_field_and_parameter(planner):
