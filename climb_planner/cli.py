@@ -1,10 +1,11 @@
 """Command line: ``climb_planner solve`` (offline) and ``climb_planner call`` (a running node).
 
 Exit status (``EXIT_*``): 0 converged; 1 solved but not converged (or the
-target is unreachable); 2 invalid input; 3 an I/O or environment problem (a file
-that cannot be written, ROS 2 not installed, no node answering). Every error is
-one line on stderr, never a traceback; a closed standard output (``| head -1``)
-ends it quietly with status 141, as SIGPIPE ends a Unix tool.
+target is unreachable); 2 invalid input (an output path that cannot be written
+included: paths are checked before anything is solved); 3 an I/O or environment
+problem (a file whose writing fails, ROS 2 not installed, no node answering).
+Every error is one line on stderr, never a traceback; a closed standard output
+(``| head -1``) ends it quietly with status 141, as SIGPIPE ends a Unix tool.
 """
 
 import argparse
@@ -13,6 +14,7 @@ import importlib.metadata
 import json
 import math
 import os
+import re
 import sys
 
 from . import files, reach_cli
@@ -57,7 +59,19 @@ class EnvironmentProblem(Exception):
     """A file cannot be written, ROS 2 is missing, no node answers: exit status 3."""
 
 
+#: What a word after an option must look like to be its value, not an option:
+#: '-100', '-1e300', '-.5', '-inf', '-100,400' (a list), '-100:400:50' (a range).
+#: argparse's own pattern takes '-100' and '-.5' only. No option here starts so.
+NEGATIVE_VALUE = re.compile(r'^-(?:\.?\d|inf|nan)', re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
+    """argparse with errors as UsageError and words like NEGATIVE_VALUE as values."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_VALUE     # what _parse_optional reads
+
     def error(self, message):
         raise UsageError(message)
 
@@ -158,7 +172,7 @@ def aircraft_argument(assignments):
 def _summary(converged, status, message, values, initial=None, final=None):
     """Return the JSON-ready summary of a plan (``summary``'s keys, units in ``units``)."""
     return {
-        'converged': converged, 'status': status, 'message': message,
+        'converged': converged, 'status': status, 'message': reach_cli.plain(message),
         'highest_reachable': reach_cli.finite(values['highest_reachable']),
         'iterations': values['iterations'],
         'residual': reach_cli.finite(values['residual']),
@@ -210,7 +224,8 @@ def describe(summary_):
     lines = [f"{head} ({', '.join(details)})"]
     if not summary_['converged']:
         if summary_['highest_reachable'] is not None:
-            lines.append(f"highest reachable h(t_f) ~ {summary_['highest_reachable']:.3f} ft")
+            lines.append('highest reachable h(t_f) ~ '
+                         f"{reach_cli.number(summary_['highest_reachable'], '.3f')} ft")
         return '\n'.join(lines)
     initial, final = summary_['initial'], summary_['final']
     other = summary_['other_climb_gamma0']
@@ -218,32 +233,23 @@ def describe(summary_):
                  f'the other starts at gamma(0) = {other:.10f} rad')
     lines.append(f"gamma(0) = {initial['gamma']:.10f} rad, the {summary_['climb']} climb "
                  f'({elsewhere})')
-    lines.append(f"t_f = {summary_['horizon']:g} s: h = {final['h']:.3f} ft, "
-                 f"gamma = {final['gamma']:.10f} rad, V = {final['V']:.6f} ft/s, "
-                 f"x = {final['x']:.6f} ft")
+    number = reach_cli.number
+    lines.append(f"t_f = {summary_['horizon']:g} s: h = {number(final['h'], '.3f')} ft, "
+                 f"gamma = {final['gamma']:.10f} rad, V = {number(final['V'], '.6f')} ft/s, "
+                 f"x = {number(final['x'], '.6f')} ft")
     return '\n'.join(lines)
 
 
-def _plot_formats():
-    """Return the file formats matplotlib can write, or raise UsageError without it."""
+def check_options(args):
+    """Refuse options that cannot work, before any solving (UsageError: exit status 2)."""
     try:
-        import matplotlib
-    except ImportError:
-        raise UsageError('--plot needs matplotlib (pip install matplotlib)') from None
-    matplotlib.use('Agg')
-    from matplotlib.figure import Figure
-    return Figure().canvas.get_supported_filetypes()
-
-
-def check_outputs(args):
-    """Refuse output options that cannot work, before any solving (exit status 2)."""
-    plot = getattr(args, 'plot', None)                  # reach has none
-    if plot:
-        extension = plot.rpartition('.')[2].lower() if '.' in plot else ''
-        formats = _plot_formats()
-        if extension not in formats:
-            raise UsageError(f'--plot {plot}: unknown format {extension!r}; the extension '
-                             f'must be one of {", ".join(sorted(formats))}')
+        for flag in ('csv', 'plot'):                    # reach has neither
+            if getattr(args, flag, None) is not None:
+                files.check_output(flag, getattr(args, flag))
+        if args.command == 'envelope':
+            reach_cli.check_envelope(args)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
     timeout = getattr(args, 'timeout', None)            # call only
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
         raise UsageError(f'--timeout must be a finite number of seconds > 0, got {timeout!r}')
@@ -258,16 +264,21 @@ def report(summary_, solution, args):
                 print(f'climb_planner: not writing --{flag} {getattr(args, flag)}: the plan did '
                       f"not converge ({summary_['status']})", file=sys.stderr)
         return EXIT_NOT_CONVERGED
-    for flag, write in (('csv', files.write_csv), ('plot', files.write_plot)):
+    _write(solution, args, files.write_csv, files.write_plot)
+    return EXIT_CONVERGED
+
+
+def _write(result, args, write_csv, write_plot):
+    """Write ``--csv`` and ``--plot`` of a result (paths checked by ``check_options``)."""
+    for flag, write in (('csv', write_csv), ('plot', write_plot)):
         path = getattr(args, flag)
-        if path:
+        if path is not None:
             try:
-                write(solution, path)
+                write(result, path)
             except BrokenPipeError:         # a pipe's reader went away: as for stdout (main)
                 raise
             except OSError as error:
                 raise EnvironmentProblem(f'--{flag} {path}: {error.strerror or error}') from None
-    return EXIT_CONVERGED
 
 
 def _say(line):
@@ -322,18 +333,15 @@ def _reach(args):
 
 
 def _envelope(args):
-    result = _answer(reach_cli.envelope_result, args)
+    progress = reach_cli.Progress(sys.stderr)   # a line on a terminal for a long map
+    try:
+        result = _answer(lambda args_, aircraft: reach_cli.envelope_result(
+            args_, aircraft, progress), args)
+    finally:
+        progress.clear()
     print(json.dumps(reach_cli.envelope_summary(result), allow_nan=False) if args.json
           else reach_cli.describe_envelope(result))
-    for flag, write in (('csv', files.write_envelope_csv), ('plot', files.write_envelope_plot)):
-        path = getattr(args, flag)
-        if path:
-            try:
-                write(result, path)
-            except BrokenPipeError:
-                raise
-            except OSError as error:
-                raise EnvironmentProblem(f'--{flag} {path}: {error.strerror or error}') from None
+    _write(result, args, files.write_envelope_csv, files.write_envelope_plot)
     return EXIT_CONVERGED
 
 
@@ -362,7 +370,7 @@ def _run(argv):
             raise UsageError('choose a command: solve (in this process), call (a running '
                              'node), reach or envelope (what a climb can reach); '
                              'climb_planner COMMAND --help tells more')
-        check_outputs(args)
+        check_options(args)
         return {'solve': _solve, 'call': _call, 'reach': _reach,
                 'envelope': _envelope}[args.command](args)
     except UsageError as error:

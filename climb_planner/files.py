@@ -1,14 +1,66 @@
 """The files the command line writes: a plan's and an envelope's CSV and plot.
 
 CSV numbers are written as ``repr`` writes them; plots take their format from
-the path's extension (matplotlib, imported only here).
+the path's extension (matplotlib, imported only here). ``unwritable`` says,
+before anything is solved, why a path cannot be written.
 """
 
 import csv
+import os
 
 import numpy as np
 
 from .numerics.model import STATE_NAMES, STATE_UNITS
+
+
+def unwritable(path):
+    """Return why a file cannot be written at ``path`` (a phrase), or None when it can.
+
+    What can be known without writing: the path is not empty and not a folder;
+    an existing file is writable; else its folder exists, is a folder and is
+    writable (``os.access``, as ``test -w``).
+    """
+    if not path:
+        return 'the path is empty'
+    if os.path.isdir(path):
+        return 'is a folder; the path must name a file'
+    if os.path.exists(path):
+        return None if os.access(path, os.W_OK) else 'the file is not writable'
+    folder = os.path.dirname(path) or os.curdir
+    if not os.path.exists(folder):
+        return f'the folder {folder} does not exist'
+    if not os.path.isdir(folder):
+        return f'{folder} is not a folder'
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f'the folder {folder} is not writable'
+    return None
+
+
+def plot_formats():
+    """Return the file formats matplotlib writes, {extension: name}; ValueError without it."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise ValueError('--plot needs matplotlib (pip install matplotlib)') from None
+    matplotlib.use('Agg')
+    from matplotlib.figure import Figure
+    return Figure().canvas.get_supported_filetypes()
+
+
+def check_output(flag, path):
+    """Raise ValueError (``--flag``, the path, the rule) when ``path`` cannot be written.
+
+    ``flag`` is 'csv' or 'plot'; a plot's extension must be a format matplotlib writes.
+    """
+    problem = unwritable(path)
+    if problem:
+        raise ValueError(f'--{flag} {path or repr(path)}: {problem}')
+    if flag == 'plot':
+        extension = path.rpartition('.')[2].lower() if '.' in path else ''
+        formats = plot_formats()
+        if extension not in formats:
+            raise ValueError(f'--plot {path}: unknown format {extension!r}; the extension '
+                             f'must be one of {", ".join(sorted(formats))}')
 
 
 def write_csv(solution, path):
@@ -21,7 +73,10 @@ def write_csv(solution, path):
 
 
 def write_plot(solution, path):
-    """Write h, gamma, V and x against t (the paper's Figures 1-4); format from the extension."""
+    """Write h, gamma, V and x against t (the paper's Figures 1-4); format from the extension.
+
+    The title names the climb (shallow or steep), the target, the horizon and the start.
+    """
     from matplotlib import pyplot
 
     figure, axes = pyplot.subplots(2, 2, figsize=(10, 7), sharex=True)
@@ -31,8 +86,9 @@ def write_plot(solution, path):
         axis.grid(True)
     for axis in axes[1]:
         axis.set_xlabel('t [s]')
-    figure.suptitle(f'climb to h = {solution.h[-1]:g} ft in {solution.t[-1]:g} s '
-                    f'from V = {solution.V[0]:g} ft/s ({solution.scheme}, N = {solution.nodes})')
+    figure.suptitle(f'{solution.climb} climb to h = {solution.h[-1]:g} ft in '
+                    f'{solution.t[-1]:g} s from V = {solution.V[0]:g} ft/s ({solution.scheme}, '
+                    f'N = {solution.nodes})')
     figure.tight_layout()
     try:
         figure.savefig(path, dpi=100)

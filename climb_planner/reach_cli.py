@@ -4,20 +4,47 @@
 ``--target-altitude H`` the shortest horizon to it (both may be given).
 ``envelope --speeds A:B:STEP --horizons A:B:STEP`` maps the highest reachable
 altitude over V0 x t_f (``--plot``: a contour figure with the shortest-horizon
-curves of ``--altitudes``; ``--csv``; ``--json``). Units: ft, ft/s, s, rad.
-Errors are ValueError (invalid input) or OSError (a file); ``cli`` reports them.
+curves of ``--altitudes``; ``--csv``; ``--json``), at most MAX_ENVELOPE_POINTS
+points, in blocks whose progress a terminal sees (``Progress``). Units: ft,
+ft/s, s, rad. Errors are ValueError (invalid input) or OSError (a file); ``cli``
+reports them.
 """
 
 import argparse
 import math
+import re
+import time
 
 import numpy as np
 
-from .numerics.reach import DEFAULT_ACCURACY, envelope, reachable_band, shortest_horizon
+from .numerics.inputs import check_input, MAX_ENVELOPE_POINTS
+from .numerics.reach import (DEFAULT_ACCURACY, Envelope, envelope, reachable_band,
+                             shortest_horizon)
 
 #: Altitudes [ft] of the shortest-horizon curves a plot draws when none are given.
 PLOT_ALTITUDES = (10000.0, 30000.0, 50000.0)
 UNITS = {'initial_speed': 'ft/s', 'horizon': 's', 'altitude': 'ft', 'gamma0': 'rad'}
+#: Most values of one START:STOP:STEP list.
+MAX_VALUES = 100_000
+#: From this magnitude on, a fixed-point format writes more digits than a double holds
+#: (16 and more before the point): such numbers are printed as %g (1e300: '1e+300').
+HUGE = 1e15
+_HUGE_FIXED = re.compile(r'\d{16,}(?:\.\d+)?')
+#: Points of a map computed in one call of ``envelope``: one step of its progress line
+#: (each point is one survey; each speed's shortest horizons come with its first block).
+BLOCK_POINTS = 400
+#: Seconds a map runs before its progress line shows (on a terminal only).
+PROGRESS_AFTER_S = 2.0
+
+
+def number(value, spec):
+    """Return ``format(value, spec)``, or ``'%g' % value`` when abs(value) >= HUGE."""
+    return f'{value:g}' if abs(value) >= HUGE else format(value, spec)
+
+
+def plain(text):
+    """Return a message with its fixed-point numbers of 16 and more digits written as %g."""
+    return _HUGE_FIXED.sub(lambda match: f'{float(match.group()):g}', text)
 
 
 def values_argument(text):
@@ -39,9 +66,10 @@ def _values(text):
         start, stop, step = (float(part) for part in parts)
         if not (math.isfinite(start) and math.isfinite(stop) and step > 0 and stop >= start):
             raise ValueError(f'{text!r}: START:STOP:STEP needs STOP >= START and STEP > 0')
-        count = math.floor((stop - start) / step + 1e-9) + 1
-        if count > 100_000:
-            raise ValueError(f'{text!r}: {count} values, at most 100000')
+        span = (stop - start) / step + 1e-9         # inf when STOP - START overflows
+        count = math.floor(span) + 1 if span < MAX_VALUES else span + 1
+        if count > MAX_VALUES:
+            raise ValueError(f'{text!r}: {count:g} values, at most {MAX_VALUES}')
         return (start + step * np.arange(count)).tolist()
     return [float(part) for part in text.split(',') if part.strip()]
 
@@ -59,7 +87,8 @@ def add_commands(commands, add_accuracy):
     envelope_.add_argument('--speeds', type=values_argument, required=True,
                            help='V(0) [ft/s]: START:STOP:STEP or a comma-separated list')
     envelope_.add_argument('--horizons', type=values_argument, required=True,
-                           help='t_f [s]: START:STOP:STEP or a comma-separated list')
+                           help='t_f [s]: START:STOP:STEP or a comma-separated list; '
+                           f'speeds x horizons at most {MAX_ENVELOPE_POINTS} points')
     envelope_.add_argument('--altitudes', type=values_argument,
                            help='h_f [ft] whose shortest-horizon curves to compute (default '
                            f'with --plot: {", ".join(f"{a:g}" for a in PLOT_ALTITUDES)})')
@@ -113,8 +142,9 @@ def describe_reach(summary):
     band, soonest = summary['band'], summary['shortest']
     start = f"from {summary['initial_speed']:g} ft/s at {summary['initial_altitude']:g} ft"
     if band:
-        lines.append(f"in {band['horizon']:g} s {start}: h(t_f) from {band['lowest']:.3f} ft "
-                     f"(gamma(0) = {band['lowest_gamma0']:.6f} rad) to {band['highest']:.3f} ft "
+        lines.append(f"in {band['horizon']:g} s {start}: h(t_f) from "
+                     f"{number(band['lowest'], '.3f')} ft (gamma(0) = "
+                     f"{band['lowest_gamma0']:.6f} rad) to {number(band['highest'], '.3f')} ft "
                      f"(gamma(0) = {band['gamma0']:.6f} rad), error <= {band['error']:.2g} ft")
     if soonest:
         if soonest['horizon'] is None:
@@ -126,14 +156,93 @@ def describe_reach(summary):
     return '\n'.join(lines)
 
 
-def envelope_result(args, aircraft=None):
-    """Compute ``envelope``'s map (``reach.Envelope``)."""
+def check_envelope(args):
+    """Refuse, before anything is computed, a bad speed or a map that is too large.
+
+    A map has at most MAX_ENVELOPE_POINTS points, as the node's ~/envelope;
+    ValueError names the option and the rule.
+    """
+    speeds, horizons = len(args.speeds), len(args.horizons)
+    if speeds * horizons > MAX_ENVELOPE_POINTS:
+        raise ValueError(f'--speeds x --horizons must be at most {MAX_ENVELOPE_POINTS} points, '
+                         f'got {speeds} x {horizons} = {speeds * horizons}')
+    for speed in args.speeds:
+        try:
+            check_input('initial_speed', speed)
+        except ValueError as error:
+            raise ValueError(f'--speeds: {error}') from None
+
+
+def envelope_result(args, aircraft=None, progress=None):
+    """Compute ``envelope``'s map (``reach.Envelope``) in blocks of about BLOCK_POINTS points.
+
+    ``progress(done, total)`` (points) is called before the first block and
+    after each. Every point of a map is surveyed on its own, so the blocks
+    give the map of one ``envelope`` call to the last digit.
+    """
     altitudes = args.altitudes
     if altitudes is None:
         altitudes = list(PLOT_ALTITUDES) if args.plot else []
-    return envelope(args.speeds, args.horizons, initial_altitude=args.initial_altitude,
-                    initial_x=args.initial_x, altitudes=altitudes, aircraft=aircraft,
-                    accuracy=args.accuracy if args.accuracy is not None else DEFAULT_ACCURACY)
+    keywords = {'initial_altitude': args.initial_altitude, 'initial_x': args.initial_x,
+                'aircraft': aircraft,
+                'accuracy': args.accuracy if args.accuracy is not None else DEFAULT_ACCURACY}
+    speeds, horizons = np.asarray(args.speeds, float), np.asarray(args.horizons, float)
+    if speeds.size == 0 or horizons.size == 0:
+        return envelope(speeds, horizons, altitudes=altitudes, **keywords)     # its error
+    progress = progress or (lambda done, total: None)
+    highest, gamma0, error = (np.empty((speeds.size, horizons.size)) for _ in range(3))
+    shortest = np.empty((len(altitudes), speeds.size))
+    rows, columns = max(1, BLOCK_POINTS // horizons.size), min(horizons.size, BLOCK_POINTS)
+    done = 0
+    progress(done, highest.size)
+    for i in range(0, speeds.size, rows):
+        for j in range(0, horizons.size, columns):
+            block = envelope(speeds[i:i + rows], horizons[j:j + columns],
+                             altitudes=altitudes if j == 0 else (), **keywords)
+            for whole, part in ((highest, block.highest), (gamma0, block.gamma0),
+                                (error, block.error)):
+                whole[i:i + rows, j:j + columns] = part
+            if j == 0:                      # each speed's shortest horizons, once
+                shortest[:, i:i + rows] = block.shortest
+            done += block.highest.size
+            progress(done, highest.size)
+    return Envelope(speeds, horizons, highest, gamma0, error,
+                    np.asarray(altitudes, float).reshape(-1), shortest)
+
+
+class Progress:
+    """A map's progress: one line on a terminal's ``stream``, rewritten in place.
+
+    Called as ``progress(done, total)`` (points); it writes only when ``stream``
+    is a terminal and PROGRESS_AFTER_S seconds (``clock``) have passed since
+    its first call, so that a pipe, a file or a quick map never sees it.
+    ``clear`` blanks the line it wrote.
+    """
+
+    def __init__(self, stream, clock=time.monotonic):
+        """Write on ``stream`` (sys.stderr), timing with ``clock`` (seconds)."""
+        self.stream, self.clock = stream, clock
+        self.terminal = stream is not None and stream.isatty()
+        self.start = None
+        self.width = 0                      # of the line on the terminal; 0: none
+
+    def __call__(self, done, total):
+        """Show ``done`` of ``total`` points, once the map has run PROGRESS_AFTER_S seconds."""
+        if self.start is None:
+            self.start = self.clock()
+        if not self.terminal or self.clock() - self.start < PROGRESS_AFTER_S:
+            return
+        line = f'envelope: {done} of {total} points ({100 * done // total}%)'
+        self.stream.write('\r' + line.ljust(self.width))
+        self.stream.flush()
+        self.width = len(line)
+
+    def clear(self):
+        """Blank the progress line, if one shows, and put the cursor at its start."""
+        if self.width:
+            self.stream.write('\r' + ' ' * self.width + '\r')
+            self.stream.flush()
+            self.width = 0
 
 
 def envelope_summary(result):
@@ -152,7 +261,7 @@ def describe_envelope(result):
     """Return the lines ``envelope`` prints."""
     top = np.unravel_index(np.argmax(result.highest), result.highest.shape)
     lines = [f'{len(result.speeds)} speeds x {len(result.horizons)} horizons: highest '
-             f'{result.highest[top]:.1f} ft at V(0) = {result.speeds[top[0]]:g} ft/s, '
+             f"{number(result.highest[top], '.1f')} ft at V(0) = {result.speeds[top[0]]:g} ft/s, "
              f't_f = {result.horizons[top[1]]:g} s (error <= {result.error.max():.2g} ft)']
     for altitude, row in zip(result.altitudes, result.shortest):
         reached = [(speed, horizon) for speed, horizon in zip(result.speeds, row)

@@ -4,13 +4,15 @@ import csv
 import dataclasses
 import json
 import os
+import pty
 import re
+import select
 import shlex
 import shutil
 import subprocess
 import sys
 
-from climb_planner import PAPER_AIRCRAFT, solve_climb
+from climb_planner import cli, PAPER_AIRCRAFT, solve_climb
 from climb_planner.cli import EXIT_INVALID
 import numpy as np
 import pytest
@@ -182,17 +184,58 @@ def test_unreachable_prints_the_bound_never_a_final_state(tmp_path):
     assert done.stderr.count('not writing') == 2
 
 
-@pytest.mark.parametrize('args, status, message', [
-    (['--csv', '/nonexistent/dir/x.csv'], 3, 'No such file or directory'),
-    (['--csv', '.'], 3, 'Is a directory'),
-    (['--plot', 'x.xyz'], 2, "unknown format 'xyz'"),
-    (['--plot', 'x'], 2, "unknown format ''"),
-])
-def test_output_problems_are_one_line_with_their_status(args, status, message):
-    done = run('solve', *PAPER_ARGS, '--nodes', '300', *args)
-    assert done.returncode == status
-    assert done.stderr.count('\n') == 1 and message in done.stderr, done.stderr
-    assert 'Traceback' not in done.stderr
+def _unwritable_folder(tmp_path):
+    """Return a folder this process cannot create a file in: read-only, or /proc/self (root)."""
+    folder = tmp_path / 'read_only'
+    folder.mkdir()
+    folder.chmod(0o555)
+    for candidate in (folder, '/proc/self'):
+        try:
+            open(os.path.join(candidate, 'probe.csv'), 'w').close()
+        except OSError:
+            return str(candidate)
+    pytest.skip('no folder here refuses a new file')
+
+
+@pytest.mark.parametrize('command', ['solve', 'call', 'envelope'])
+@pytest.mark.parametrize('case', ['missing folder', 'a folder', 'under a file', 'empty',
+                                  'not writable', 'plot format', 'no plot format'])
+def test_output_paths_are_refused_before_anything_is_solved(tmp_path, command, case):
+    """One line naming the option and the rule, status 2, nothing printed or asked of a node."""
+    (tmp_path / 'file.txt').write_text('')
+    flag, path, rule = {
+        'missing folder': ('--csv', f'{tmp_path}/missing/x.csv',
+                           f'the folder {tmp_path}/missing does not exist'),
+        'a folder': ('--csv', str(tmp_path), 'is a folder; the path must name a file'),
+        'under a file': ('--plot', f'{tmp_path}/file.txt/x.png',
+                         f'{tmp_path}/file.txt is not a folder'),
+        'empty': ('--csv', '', 'the path is empty'),
+        'not writable': ('--plot', None, 'is not writable'),
+        'plot format': ('--plot', f'{tmp_path}/x.xyz', "unknown format 'xyz'; the extension "
+                        'must be one of'),
+        'no plot format': ('--plot', f'{tmp_path}/x', "unknown format ''"),
+    }[case]
+    if path is None:
+        path = os.path.join(_unwritable_folder(tmp_path), 'x.png')
+    problem = {'solve': ['solve', *PAPER_ARGS],
+               'call': ['call', *PAPER_ARGS, '--node', '/nobody_here', '--timeout', '1'],
+               'envelope': ['envelope', '--speeds', '500', '--horizons', '10']}[command]
+    done = run(*problem, flag, path)
+    assert done.returncode == EXIT_INVALID
+    assert done.stdout == ''                            # no plan, no map
+    shown = path or "''"
+    assert done.stderr.startswith(f'climb_planner: error: {flag} {shown}: '), done.stderr
+    assert rule in done.stderr and done.stderr.count('\n') == 1, done.stderr
+    assert not list(tmp_path.glob('**/x*'))
+
+
+def test_a_file_whose_writing_fails_is_an_environment_problem():
+    """/dev/full passes every check and fails the write: status 3, after the plan is printed."""
+    done = run('solve', *PAPER_ARGS, '--nodes', '300', '--csv', '/dev/full')
+    assert done.returncode == 3
+    assert done.stdout.startswith('converged:')
+    assert done.stderr.splitlines()[-1] == ('climb_planner: error: --csv /dev/full: No space '
+                                            'left on device')
 
 
 @pytest.mark.parametrize('extension', ['pdf', 'svg', 'jpg'])
@@ -370,3 +413,222 @@ def test_solve_the_steep_climb():
     assert summary['climb'] == 'steep'
     assert summary['initial']['gamma'] == local.gamma[0]
     assert summary['other_climb_gamma0'] == local.other_climb_gamma0
+
+
+def test_huge_numbers_print_as_g_and_ordinary_ones_keep_their_digits():
+    huge = run('solve', '--target-altitude', '1e300', '--initial-speed', '960', '--horizon',
+               '40', '--nodes', '2000')
+    assert huge.returncode == 1
+    assert huge.stdout.startswith('unreachable: target 1e+300 ft is not reachable in 40 s')
+    assert not re.search(r'\d{16}', huge.stdout), huge.stdout
+    summary = strict_json(run('solve', '--target-altitude', '1e300', '--initial-speed', '960',
+                              '--horizon', '40', '--nodes', '2000', '--json').stdout)
+    assert summary['message'].startswith('target 1e+300 ft is not reachable')
+    far = run('solve', *PAPER_ARGS, '--nodes', '300', '--initial-x', '1e300')
+    assert far.returncode == 0, far.stderr
+    local = solve_climb(35000.0, 960.0, 40.0, nodes=300, initial_x=1e300)
+    assert far.stdout.splitlines()[-1] == (
+        f't_f = 40 s: h = {local.h[-1]:.3f} ft, gamma = {local.gamma[-1]:.10f} rad, '
+        f'V = {local.V[-1]:.6f} ft/s, x = {local.x[-1]:g} ft')
+    assert far.stdout.splitlines()[-1].endswith(' x = 1e+300 ft')
+    # The README's digits for an ordinary plan: h 3 decimals, gamma 10, V and x 6.
+    ordinary = run('solve', *PAPER_ARGS, '--nodes', '300')
+    local = solve_climb(35000.0, 960.0, 40.0, nodes=300)
+    assert ordinary.stdout.splitlines()[-1] == (
+        f't_f = 40 s: h = {local.h[-1]:.3f} ft, gamma = {local.gamma[-1]:.10f} rad, '
+        f'V = {local.V[-1]:.6f} ft/s, x = {local.x[-1]:.6f} ft')
+    from climb_planner import reachable_band
+    band = reachable_band(960.0, 40.0, initial_altitude=1e300)
+    high = run('reach', '--initial-speed', '960', '--horizon', '40', '--initial-altitude',
+               '1e300')
+    assert high.returncode == 0, high.stderr
+    assert high.stdout.startswith(f'in 40 s from 960 ft/s at 1e+300 ft: h(t_f) from '
+                                  f'{band.lowest:g} ft (gamma(0) = {band.lowest_gamma0:.6f} rad)'
+                                  f' to {band.highest:g} ft'), high.stdout
+    assert not re.search(r'\d{16}', high.stdout)
+    mapped = run('envelope', '--speeds', '960', '--horizons', '40', '--initial-altitude', '1e300')
+    assert mapped.returncode == 0, mapped.stderr
+    assert mapped.stdout.startswith(f'1 speeds x 1 horizons: highest {band.highest:g} ft at '
+                                    'V(0) = 960 ft/s')
+
+
+def test_a_map_is_capped_as_the_node_caps_it():
+    from climb_planner.numerics.inputs import MAX_ENVELOPE_POINTS
+    from climb_planner.ros import feasibility
+    assert feasibility.MAX_ENVELOPE_POINTS is MAX_ENVELOPE_POINTS        # one constant
+    for speeds, count in (('1:100000:1', 100000), (f'1:{MAX_ENVELOPE_POINTS + 1}:1',
+                                                   MAX_ENVELOPE_POINTS + 1)):
+        done = run('envelope', '--speeds', speeds, '--horizons', '10')
+        assert done.returncode == EXIT_INVALID and done.stdout == ''
+        assert done.stderr == (f'climb_planner: error: --speeds x --horizons must be at most '
+                               f'{MAX_ENVELOPE_POINTS} points, got {count} x 1 = {count}\n')
+    # At the cap: accepted, and refused by the next rule (horizons from 3601 s: at most 3600).
+    wide = run('envelope', '--speeds', '400,500', '--horizons',
+               f'3601:{3601 + 2 * (MAX_ENVELOPE_POINTS // 2 - 1)}:2')
+    assert wide.returncode == EXIT_INVALID
+    assert wide.stderr.endswith('climb_planner: error: horizon must be at most 3600 s, '
+                                'got 3601.0\n'), wide.stderr
+
+
+@pytest.mark.parametrize('spelling', ['separate', 'joined'])
+def test_negative_values_in_either_spelling(spelling):
+    def option(flag, value):
+        return [flag, value] if spelling == 'separate' else [f'{flag}={value}']
+    speeds = run('envelope', *option('--speeds', '-100,400'), '--horizons', '10')
+    assert speeds.returncode == EXIT_INVALID and speeds.stdout == ''
+    assert speeds.stderr == ('climb_planner: error: --speeds: initial_speed must be > 0, '
+                             'got -100.0\n')
+    from climb_planner import envelope
+    mapped = run('envelope', '--speeds', '400', *option('--horizons', '10'),
+                 *option('--altitudes', '-1000:2000:1500'), '--json')
+    assert mapped.returncode == 0, mapped.stderr
+    local = envelope([400.0], [10.0], altitudes=[-1000.0, 500.0, 2000.0])
+    summary = strict_json(mapped.stdout)
+    assert summary['altitudes'] == [-1000.0, 500.0, 2000.0]
+    assert summary['shortest'] == local.shortest.tolist()
+    away = run('solve', *PAPER_ARGS, '--nodes', '300', *option('--initial-x', '-1e4'), '--json')
+    assert away.returncode == 0, away.stderr
+    assert strict_json(away.stdout)['final'] == solve_climb(
+        35000.0, 960.0, 40.0, nodes=300, initial_x=-1e4).state(-1)
+    # A descent below sea level, the target as a negative number in exponent form.
+    down = run('solve', *option('--target-altitude', '-2e3'), '--initial-speed', '960',
+               '--horizon', '40', '--nodes', '500', '--json')
+    assert down.returncode == 0, down.stderr
+    assert strict_json(down.stdout)['final'] == solve_climb(-2000.0, 960.0, 40.0,
+                                                            nodes=500).state(-1)
+    infinite = run('solve', *option('--target-altitude', '-inf'), '--initial-speed', '960',
+                   '--horizon', '40')
+    assert infinite.returncode == EXIT_INVALID
+    assert infinite.stderr == 'climb_planner: error: target_altitude must be finite, got -inf\n'
+
+
+def test_a_negative_word_that_is_no_number_is_still_refused():
+    done = run('solve', *PAPER_ARGS, '--nodes', '-5x')
+    assert done.returncode == EXIT_INVALID
+    assert done.stderr == "climb_planner: error: argument --nodes: invalid int value: '-5x'\n"
+
+
+ENVELOPE = ['envelope', '--speeds', '400,700,1000', '--horizons', '10,40', '--altitudes',
+            '20000', '--json']
+
+
+def _terminal_line(text):
+    """Return what a terminal's last line shows after ``text`` (carriage returns overwrite)."""
+    line, cursor = [], 0
+    for piece in re.split('(\r)', text.replace('\r\n', '\n').split('\n')[-1]):
+        if piece == '\r':
+            cursor = 0
+        else:
+            line[cursor:cursor + len(piece)] = piece
+            cursor += len(piece)
+    return ''.join(line)
+
+
+def _pty_stderr(monkeypatch):
+    """Point sys.stderr at a new pseudo-terminal; return (its master fd, the stream)."""
+    master, slave = pty.openpty()
+    stream = open(slave, 'w')
+    monkeypatch.setattr(sys, 'stderr', stream)
+    return master, stream
+
+
+def _read_all(master):
+    chunks = []
+    while select.select([master], [], [], 0)[0]:
+        chunks.append(os.read(master, 65536))
+    return b''.join(chunks).decode()
+
+
+def test_a_long_map_shows_its_progress_on_a_terminal(monkeypatch, capsys):
+    """Each block's count, in order, on one line rewritten in place; blank at the end."""
+    from climb_planner import envelope, reach_cli
+    monkeypatch.setattr(reach_cli, 'PROGRESS_AFTER_S', 0.0)     # every map counts as long
+    monkeypatch.setattr(reach_cli, 'BLOCK_POINTS', 2)           # one speed a block
+    master, stream = _pty_stderr(monkeypatch)
+    try:
+        assert cli.main(ENVELOPE) == 0
+        shown = _read_all(master)
+    finally:
+        stream.close()
+        os.close(master)
+    counts = re.findall(r'\renvelope: (\d) of 6 points \((\d+)%\)', shown)
+    assert counts == [('0', '0'), ('2', '33'), ('4', '66'), ('6', '100')], repr(shown)
+    assert _terminal_line(shown).strip() == ''                  # cleared
+    assert shown.endswith('\r')
+    local = envelope([400.0, 700.0, 1000.0], [10.0, 40.0], altitudes=[20000.0])
+    summary = strict_json(capsys.readouterr().out)
+    assert summary['highest'] == local.highest.tolist()         # the blocks: one map
+    assert summary['error'] == local.error.tolist()
+    assert summary['shortest'] == local.shortest.tolist()
+
+
+def test_no_progress_off_a_terminal(monkeypatch, capsys):
+    """The same long map with stderr a pipe (pytest's capture): not a character of it."""
+    from climb_planner import reach_cli
+    monkeypatch.setattr(reach_cli, 'PROGRESS_AFTER_S', 0.0)
+    monkeypatch.setattr(reach_cli, 'BLOCK_POINTS', 2)
+    assert not sys.stderr.isatty()
+    assert cli.main(ENVELOPE) == 0
+    out, err = capsys.readouterr()
+    assert '\r' not in err and 'points' not in err, err
+    done = run(*ENVELOPE)                                       # a subprocess, stderr a pipe
+    assert done.returncode == 0 and strict_json(done.stdout) == strict_json(out)
+    assert '\r' not in done.stderr and 'points' not in done.stderr
+
+
+def test_progress_waits_for_a_map_to_run_long(monkeypatch):
+    """Nothing before PROGRESS_AFTER_S on the clock, the counts from then on."""
+    from climb_planner import reach_cli
+    times = iter([0.0, 0.0, reach_cli.PROGRESS_AFTER_S / 2, reach_cli.PROGRESS_AFTER_S + 1])
+    master, stream = _pty_stderr(monkeypatch)
+    try:
+        progress = reach_cli.Progress(stream, clock=lambda: next(times))
+        progress(0, 10)
+        progress(4, 10)
+        assert _read_all(master) == ''
+        progress(10, 10)
+        progress.clear()
+        shown = _read_all(master)
+    finally:
+        stream.close()
+        os.close(master)
+    assert re.findall(r'envelope: \d+ of 10', shown) == ['envelope: 10 of 10']
+    assert _terminal_line(shown).strip() == ''
+
+
+@pytest.mark.parametrize('climb', ['shallow', 'steep'])
+def test_a_plot_is_titled_with_its_climb(tmp_path, climb):
+    import matplotlib
+    path = tmp_path / 'climb.svg'
+    with matplotlib.rc_context({'svg.fonttype': 'none'}):      # text as text
+        assert cli.main(['solve', *PAPER_ARGS, '--nodes', '300', '--climb', climb,
+                         '--plot', str(path)]) == 0
+    local = solve_climb(35000.0, 960.0, 40.0, nodes=300, climb=climb)
+    title = f'{climb} climb to h = {local.h[-1]:g} ft in 40 s from V = 960 ft/s'
+    assert title in path.read_text()
+
+
+def _synopsis_options(text, command):
+    """Return the options of ``command``'s lines in a ``climb_planner ...`` synopsis block."""
+    block, options = [], set()
+    for line in text.splitlines():
+        if line.startswith('climb_planner '):
+            block = line.split()[1:2]
+        elif not line.startswith(' '):                  # not a continuation line
+            block = []
+        if block == [command]:
+            options.update(re.findall(r'--[a-z][a-z-]*', line))
+    return options
+
+
+@pytest.mark.parametrize('command', ['solve', 'reach', 'envelope'])
+def test_the_synopses_list_what_help_offers(command):
+    """docs/library.md lists every option of each command; the README every envelope one."""
+    offered = set(re.findall(r'--[a-z][a-z-]*', run(command, '--help').stdout)) - {'--help'}
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with open(os.path.join(root, 'docs', 'library.md')) as stream:
+        library = stream.read()
+    assert _synopsis_options(library, command) == offered
+    if command == 'envelope':
+        with open(os.path.join(root, 'README.md')) as stream:
+            assert _synopsis_options(stream.read(), command) == offered

@@ -19,6 +19,9 @@ from .schemes import Scheme, SCHEMES
 MAX_NODES = 1_000_000
 #: Largest accepted ``max_iterations``.
 MAX_ITERATIONS_CAP = 1000
+#: Most points (speeds x horizons, e.g. 200 x 200) of one envelope map: the node's
+#: ~/envelope and the CLI's ``envelope`` refuse more.
+MAX_ENVELOPE_POINTS = 40_000
 
 
 def _choice(name, value, choices=tuple(SCHEMES)):

@@ -20,6 +20,7 @@ import numpy as np
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .messages import parse_request, RequestError
+from ..numerics.inputs import MAX_ENVELOPE_POINTS
 from ..numerics.reach import DEFAULT_ACCURACY, envelope, reachable_band, shortest_horizon
 
 REACH_FIELDS = {'initial_speed': 'double', 'horizon': 'double', 'target_altitude': 'double',
@@ -31,8 +32,6 @@ UNITS = {'initial_speed': 'ft/s', 'horizon': 's', 'target_altitude': 'ft',
          'initial_altitude': 'ft', 'initial_x': 'ft', 'speeds': 'ft/s', 'horizons': 's'}
 #: Labels of the ~/envelope message's dimensions (``envelope_message``).
 ENVELOPE_LABELS = ('speed,horizon,highest', 'speeds', 'horizons')
-#: Most points of one ~/envelope map (a 200 x 200 map takes a few seconds).
-MAX_ENVELOPE_POINTS = 40_000
 
 
 def _as_given(name, value):
