@@ -157,37 +157,52 @@ def test_the_executor_keeps_nothing_per_wake(ros):
     whole life. Measured with tracemalloc over what rclpy's own files allocate,
     but for the planner's own callbacks (its 1 Hz /diagnostics: what rclpy
     holds of a published message object is bounded, 30-80 kB whatever the
-    count, and the soak benchmark measures the node whole).
+    count, and the soak benchmark measures the node whole). The control: the
+    next 1500 wakes of the same executor, each adding a done-callback to a
+    pending future as that bug did. Every snapshot is taken with the timer's
+    callback held, so no wake is half done in it.
     """
+    from rclpy.task import Future
     planner = node_module.ClimbPlannerNode(namespace='/wakes')
     planner.make_ready()
-    wakes, milestones = [0], {500: threading.Event(), 3500: threading.Event()}
+    marks = (300, 1800, 3300)
+    wakes, pending = [0], Future()
+    reached = {mark: threading.Event() for mark in marks}
+    resume = {mark: threading.Event() for mark in marks}
 
     def tick():
         wakes[0] += 1
-        if wakes[0] in milestones:
-            milestones[wakes[0]].set()
+        if wakes[0] > marks[1]:
+            pending.add_done_callback(lambda future: None)      # the control: the bug's leak
+        if wakes[0] in reached:
+            reached[wakes[0]].set()
+            resume[wakes[0]].wait(120)
 
     planner.create_timer(0.001, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
     stop = threading.Event()
     tracemalloc.start(32)                # frames enough to tell whose callback allocated
     server = threading.Thread(target=run.serve, args=(planner, stop))
     server.start()
+    snapshots = []
     try:
-        assert milestones[500].wait(120)
-        before = tracemalloc.take_snapshot()
-        assert milestones[3500].wait(120)
-        after = tracemalloc.take_snapshot()
+        for mark in marks:
+            assert reached[mark].wait(120)
+            snapshots.append(tracemalloc.take_snapshot())
+            resume[mark].set()
     finally:
+        for event in resume.values():
+            event.set()
         stop.set()
         server.join()
         tracemalloc.stop()
         planner.destroy_node()
     rclpy_files = [tracemalloc.Filter(True, '*/rclpy/*', all_frames=True),
                    tracemalloc.Filter(False, '*/climb_planner/ros/node.py', all_frames=True)]
-    growth = sum(stat.size_diff for stat in after.filter_traces(rclpy_files).compare_to(
-        before.filter_traces(rclpy_files), 'filename'))
-    assert growth < 16 * 1024, f'{growth} bytes kept over 3000 wakes'
+    before, after, leaked = (snapshot.filter_traces(rclpy_files) for snapshot in snapshots)
+    growth = sum(stat.size_diff for stat in after.compare_to(before, 'filename'))
+    control = sum(stat.size_diff for stat in leaked.compare_to(after, 'filename'))
+    assert control >= 1500 * 100, f'the control kept {control} bytes over 1500 wakes'
+    assert growth < control / 10, f'{growth} bytes kept over 1500 wakes; the leak kept {control}'
 
 
 def test_refusal_warnings_are_throttled_and_count_the_rest(monkeypatch):
