@@ -172,7 +172,7 @@ def aircraft_argument(assignments):
 def _summary(converged, status, message, values, initial=None, final=None):
     """Return the JSON-ready summary of a plan (``summary``'s keys, units in ``units``)."""
     return {
-        'converged': converged, 'status': status, 'message': reach_cli.plain(message),
+        'converged': converged, 'status': status, 'message': message,
         'highest_reachable': reach_cli.finite(values['highest_reachable']),
         'iterations': values['iterations'],
         'residual': reach_cli.finite(values['residual']),

@@ -12,7 +12,6 @@ reports them.
 
 import argparse
 import math
-import re
 import time
 
 import numpy as np
@@ -29,7 +28,6 @@ MAX_VALUES = 100_000
 #: From this magnitude on, a fixed-point format writes more digits than a double holds
 #: (16 and more before the point): such numbers are printed as %g (1e300: '1e+300').
 HUGE = 1e15
-_HUGE_FIXED = re.compile(r'\d{16,}(?:\.\d+)?')
 #: Points of a map computed in one call of ``envelope``: one step of its progress line
 #: (each point is one survey; each speed's shortest horizons come with its first block).
 BLOCK_POINTS = 400
@@ -40,11 +38,6 @@ PROGRESS_AFTER_S = 2.0
 def number(value, spec):
     """Return ``format(value, spec)``, or ``'%g' % value`` when abs(value) >= HUGE."""
     return f'{value:g}' if abs(value) >= HUGE else format(value, spec)
-
-
-def plain(text):
-    """Return a message with its fixed-point numbers of 16 and more digits written as %g."""
-    return _HUGE_FIXED.sub(lambda match: f'{float(match.group()):g}', text)
 
 
 def values_argument(text):

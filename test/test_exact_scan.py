@@ -145,6 +145,7 @@ def check_plans(target, v0, horizon, h0, modes=MODES, climbs=CLIMBS):
 
 # The reference itself: the issue's numbers.
 
+@pytest.mark.slow
 def test_reference_reproduces_the_issue():
     exact = landscape(1020.0, 300.0, 0.0, 100000.0)
     assert exact['highest'] == pytest.approx(274992.0, abs=1.0)
@@ -218,6 +219,7 @@ def test_the_envelope_at_300_s():
     assert not any(broken), broken
 
 
+@pytest.mark.slow
 def test_one_unresolvable_cell_does_not_fail_the_map():
     # The cell (300 ft/s, 300 s) the issue names: its fold does not converge under doubling.
     speeds, horizons = np.linspace(300.0, 1500.0, 6), np.linspace(5.0, 300.0, 6)

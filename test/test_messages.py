@@ -275,8 +275,9 @@ def test_path_bytes_are_what_rclpy_serialises_for_every_frame_length(frame_lengt
                         reference)
 
 
-@pytest.mark.parametrize('samples, max_poses', [(3, 500), (1001, 1001), (10_001, 500),
-                                                (100_001, 500), (100_001, 100_001)])
+@pytest.mark.parametrize('samples, max_poses', [
+    (3, 500), (1001, 1001), (10_001, 500), (100_001, 500),
+    pytest.param(100_001, 100_001, marks=pytest.mark.slow)])
 def test_path_bytes_decimated_and_full(samples, max_poses):
     s = synthetic(samples)
     stamp = Time(sec=12, nanosec=345)
