@@ -1,5 +1,6 @@
 """The node end to end: its own process, called over Fast DDS on loopback by a test node."""
 
+import os
 import pathlib
 import subprocess
 import sys
@@ -368,15 +369,23 @@ def test_big_plans_fault_no_memory_in(planner):
 
     The console script makes the malloc settings before any thread exists:
     measured 0-7 faults a plan, ~10,200 when they came after numpy's import.
+    The reference is what fresh memory would cost: a plan's trajectory alone
+    (5 x (N + 1) doubles) spans that many pages. A thread's first big plan can
+    fault a little in (~570 faults, measured), and which thread takes which
+    plan is the executor's choice: hence the median, and the total below one
+    trajectory.
     """
     process, tester = planner
     request = {**PAPER, 'nodes': 1_000_000}
     for _ in range(2):                                      # the first touches
         assert tester.plan(request, timeout=300).successful
-    before = process.minor_faults()
-    for _ in range(3):
+    faults = []
+    for _ in range(5):
+        before = process.minor_faults()
         assert tester.plan(request, timeout=300).successful
-    assert process.minor_faults() - before < 3 * 1000
+        faults.append(process.minor_faults() - before)
+    pages = 5 * (request['nodes'] + 1) * 8 // os.sysconf('SC_PAGE_SIZE')
+    assert sorted(faults)[2] < pages / 10 and sum(faults) < pages, (faults, pages)
 
 
 FAULTS_SCRIPT = '''
