@@ -73,7 +73,7 @@ def bvp_paper_case():
 
 def kernel_floor(plan, repeat):
     """Median time [s] of the passes over the plan's grid no solve can avoid (see module doc)."""
-    from climb_planner.numerics.newton import LINEARISING_PASSES, RESIDUAL_PASSES
+    from climb_planner.numerics.passes import LINEARISING_PASSES, RESIDUAL_PASSES
     from climb_planner.numerics.schemes import EULER
     from climb_planner.numerics.sweep import back_substitute
     u = np.array([plan.h, plan.gamma, plan.V, plan.x])

@@ -17,7 +17,7 @@ import os
 import re
 import sys
 
-from . import files, reach_cli
+from . import cli_files, reach_cli
 from .numerics.inputs import DEFAULTS, MAX_ITERATIONS_CAP, MAX_NODES, REQUIRED_INPUTS
 from .numerics.model import AIRCRAFT_DESCRIPTIONS, PAPER_AIRCRAFT, STATE_NAMES, STATE_UNITS
 from .numerics.solver import solve_climb
@@ -245,7 +245,7 @@ def check_options(args):
     try:
         for flag in ('csv', 'plot'):                    # reach has neither
             if getattr(args, flag, None) is not None:
-                files.check_output(flag, getattr(args, flag))
+                cli_files.check_output(flag, getattr(args, flag))
         if args.command == 'envelope':
             reach_cli.check_envelope(args)
     except ValueError as error:
@@ -264,7 +264,7 @@ def report(summary_, solution, args):
                 print(f'climb_planner: not writing --{flag} {getattr(args, flag)}: the plan did '
                       f"not converge ({summary_['status']})", file=sys.stderr)
         return EXIT_NOT_CONVERGED
-    _write(solution, args, files.write_csv, files.write_plot)
+    _write(solution, args, cli_files.write_csv, cli_files.write_plot)
     return EXIT_CONVERGED
 
 
@@ -341,7 +341,7 @@ def _envelope(args):
         progress.clear()
     print(json.dumps(reach_cli.envelope_summary(result), allow_nan=False) if args.json
           else reach_cli.describe_envelope(result))
-    _write(result, args, files.write_envelope_csv, files.write_envelope_plot)
+    _write(result, args, cli_files.write_envelope_csv, cli_files.write_envelope_plot)
     return EXIT_CONVERGED
 
 

@@ -33,7 +33,7 @@ import types
 from . import _jit
 from ._jit import CACHE_DIRECTORY, numba, PACKAGE_DIRECTORY
 
-#: The signatures of Newton's passes (``newton``): a plan, its step, the constants,
+#: The signatures of Newton's passes (``passes``): a plan, its step, the constants,
 #: h0, V0, x0, the sweep's m and z, the residual and the sizes.
 _PASS = 'f8[:, ::1], f8, f8[::1], f8, f8, f8, f8[:, ::1], f8[:, ::1], f8[::1], f8[::1]'
 #: rk8's step (``schemes``), for a literal linearise flag.
@@ -58,19 +58,19 @@ KERNELS = (
     ('numerics.schemes', 'prolong_rk8', ('f8[:, ::1], f8[:, ::1], f8, f8[::1]',), 0.3),
     ('numerics.resolve', '_root', ('i8, f8, f8, f8, f8, i8, f8[::1], f8, f8, f8, boolean, f8, '
                                    'f8[:, ::1], boolean',), 0.4),
-    ('numerics.landscape', '_run',
+    ('numerics.shooting', '_run',
      ('i8, i8, f8[:, ::1], f8[::1], i8, f8[:, ::1], f8[:, ::1]',), 5.2),
     ('numerics.sweep', 'forward_step',
      ('i8, f8[:, ::1], f8[::1], f8, f8, f8, f8[:, ::1], f8[:, ::1]',), 0.5),
     ('numerics.sweep', 'back_substitute',
      ('f8[:, ::1], f8[:, ::1], f8, f8, f8, f8, f8[:, ::1], f8[::1]',), 0.2),
-    ('numerics.newton', '_relative_max', ('f8[::1], f8[::1]',), 0.1),
-    ('numerics.newton', '_linearise_euler', (_PASS,), 1.1),
-    ('numerics.newton', '_residual_euler', (_PASS,), 0.6),
-    ('numerics.newton', '_linearise_rk4', (_PASS,), 1.1),
-    ('numerics.newton', '_residual_rk4', (_PASS,), 0.7),
-    ('numerics.newton', '_linearise_rk8', (_PASS,), 0.6),
-    ('numerics.newton', '_residual_rk8', (_PASS,), 0.4),
+    ('numerics.passes', '_relative_max', ('f8[::1], f8[::1]',), 0.1),
+    ('numerics.passes', '_linearise_euler', (_PASS,), 1.1),
+    ('numerics.passes', '_residual_euler', (_PASS,), 0.6),
+    ('numerics.passes', '_linearise_rk4', (_PASS,), 1.1),
+    ('numerics.passes', '_residual_rk4', (_PASS,), 0.7),
+    ('numerics.passes', '_linearise_rk8', (_PASS,), 0.6),
+    ('numerics.passes', '_residual_rk8', (_PASS,), 0.4),
     ('numerics.newton', '_newton', ('i8, f8[:, ::1], f8, f8[::1], f8, f8, f8, f8, f8, f8, i8, '
                                     'f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], '
                                     'f8[::1]',), 1.7),

@@ -233,7 +233,7 @@ def test_one_unresolvable_cell_does_not_fail_the_map():
 
 
 def test_a_survey_out_of_budget_says_unresolved(monkeypatch):
-    from climb_planner.numerics import landscape as module
+    from climb_planner.numerics import shooting as module
     monkeypatch.setattr(module, 'MARCH_BUDGET', 36)     # the first samples and three more
     solution = solve_climb(35000.0, 960.0, 40.0)
     assert solution.status.value == 'unresolved' and not solution.converged

@@ -24,13 +24,15 @@ import dataclasses, json
 import numpy as np
 from climb_planner import precompile
 from climb_planner import envelope, PAPER_AIRCRAFT, reachable_band, shortest_horizon, solve_climb
-from climb_planner.numerics import accuracy, guess, landscape, model, newton, resolve, schemes
+from climb_planner.numerics import accuracy, guess, model, newton, passes, resolve, schemes
+from climb_planner.numerics import shooting
 from climb_planner.numerics import sweep
 from climb_planner.ros import cdr, poses
 
 def signatures():
     return {f'{m.__name__}.{n}': len(k.signatures)
-            for m in (accuracy, guess, landscape, model, newton, poses, resolve, schemes, sweep)
+            for m in (accuracy, guess, model, newton, passes, poses, resolve, schemes,
+                      shooting, sweep)
             for n, k in vars(m).items() if hasattr(k, 'signatures') and hasattr(k, 'py_func')}
 
 precompile.precompile()
@@ -77,8 +79,8 @@ def test_every_request_finds_its_kernels_compiled():
     assert result['after'] == result['before']
     compiled = {name for name, count in result['before'].items() if count}
     assert {'climb_planner.' + name for name in (
-        'numerics.newton._newton', 'numerics.newton._linearise_rk8',
-        'numerics.newton._residual_rk8', 'numerics.landscape._run',
+        'numerics.newton._newton', 'numerics.passes._linearise_rk8',
+        'numerics.passes._residual_rk8', 'numerics.shooting._run',
         'numerics.schemes.prolong_rk8',
         'numerics.sweep.back_substitute', 'ros.poses._fill_poses')} <= compiled
     # One specialisation per kernel (0: inlined into its callers, or loaded from the cache),
@@ -149,12 +151,14 @@ def test_a_cold_start_compiles_no_kernel_twice(tmp_path):
 
 @needs_numba
 def test_every_kernel_releases_the_gil():
-    from climb_planner.numerics import landscape, model, newton, schemes, sweep
+    from climb_planner.numerics import accuracy, guess, model, newton, passes, resolve
+    from climb_planner.numerics import schemes, shooting, sweep
     from climb_planner.ros import poses
-    kernels = [k for m in (landscape, model, newton, poses, schemes, sweep)
+    kernels = [k for m in (accuracy, guess, model, newton, passes, poses, resolve, schemes,
+                           shooting, sweep)
                for k in vars(m).values()
                if hasattr(k, 'targetoptions')]
-    assert len(kernels) >= 15
+    assert {id(k) for k in precompile.dispatchers().values()} <= {id(k) for k in kernels}
     assert all(k.targetoptions.get('nogil') for k in kernels)
 
 
@@ -204,13 +208,13 @@ def test_a_long_kernel_lets_other_python_threads_run():
     half-written arrays are never seen, however the machine is loaded.
     """
     import numba
-    from climb_planner.numerics import newton
+    from climb_planner.numerics import passes
     from climb_planner.numerics.guess import straight_line_guess
     nodes = 1_000_000
     args = (straight_line_guess(35000.0, 960.0, 40.0, 0.0, 0.0, nodes), 40.0 / nodes,
             PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, None,
             np.empty((nodes + 1, 4)), np.empty(4), np.empty(4))
-    ours = newton.LINEARISING_PASSES[EULER]
+    ours = passes.LINEARISING_PASSES[EULER]
     holding = numba.njit(nogil=False, error_model='numpy')(ours.py_func)
     released, held = _seen_half_written((ours, holding), args, wanted=3, most=200)
     assert released >= 3 and held == 0, (released, held)
@@ -290,7 +294,7 @@ def test_the_table_lists_callees_before_their_callers():
     assert precompile.callees(table['numerics.schemes.prolong_rk8'], table) == {
         'numerics.schemes.march'}
     assert precompile.callees(table['numerics.newton._newton'], table) >= {
-        'numerics.newton._linearise_rk8', 'numerics.sweep.back_substitute'}  # inlined passes
+        'numerics.passes._linearise_rk8', 'numerics.sweep.back_substitute'}  # inlined passes
     lists, seconds = precompile.schedule(2)
     assert sorted(lists[0] + lists[1]) == sorted(order) and all(lists)
     assert seconds < sum(entry[3] for entry in precompile.KERNELS)

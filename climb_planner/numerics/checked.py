@@ -1,9 +1,9 @@
 """The exact climb's survey checked to an accuracy: steps doubled until the fold converges.
 
-A survey (``landscape``) of the exact climb by ``rk8`` marches starts on steps
+A survey (``shooting``) of the exact climb by ``rk8`` marches starts on steps
 of at most ``climbs.PROXY_STEP`` s; at its fold (and lowest, when asked) the
 altitudes of the 2N- and 4N-step grids' own folds (found again uphill,
-``landscape.local_folds``) must show that the error falls (the 2N-to-4N change
+``shooting.local_folds``) must show that the error falls (the 2N-to-4N change
 at most half the N-to-2N one) and that the N-to-2N change meets the
 accuracy; otherwise the steps double. The value reported is the 4N one, its
 error bound the 2N-to-4N change (and the fold's rounding).
@@ -14,9 +14,9 @@ import math
 import numpy as np
 
 from .climbs import proxy_nodes
-from .landscape import final_altitudes, local_folds, survey
 from .resolve import RESOLVED_HORIZON
 from .schemes import RK8
+from .shooting import final_altitudes, local_folds, survey
 
 #: Most doublings of a survey's steps.
 MAX_DOUBLINGS = 8
@@ -31,12 +31,12 @@ ROUNDING = 1e-12
 def checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest, doublings=MAX_DOUBLINGS):
     """Survey exact climbs (1-D arrays) to ``accuracy``; return arrays by name.
 
-    Names: those of ``landscape.survey`` on the first grid, with 'highest' (and
+    Names: those of ``shooting.survey`` on the first grid, with 'highest' (and
     'lowest'), its gamma(0) and rate those of the 4N grid's own fold, followed
-    from the first survey's through the doublings (``landscape.local_folds``),
+    from the first survey's through the doublings (``shooting.local_folds``),
     plus 'error' (the bound) and 'nodes' (N); 'met' False, and 'error' inf,
     where MAX_DOUBLINGS did not bring the error within ``accuracy``, the
-    survey did not resolve H (``landscape``), or another fold tops the one
+    survey did not resolve H (``shooting``), or another fold tops the one
     followed on the last grid (``_confirm``).
     """
     count = h0.shape[0]

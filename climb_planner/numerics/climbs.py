@@ -1,7 +1,7 @@
 """Which climb a plan is: shallow or steep, the other one, and shooting onto the one asked for.
 
 Below the highest altitude a horizon reaches there are (at least) two climbs to
-a target, two roots gamma(0) of H(gamma0) = h_f (``landscape``). With gamma* the
+a target, two roots gamma(0) of H(gamma0) = h_f (``shooting``). With gamma* the
 gamma(0) of the highest H, the *shallow* climb is the root nearest below gamma*,
 the *steep* one the root nearest above it, both on the plan's own scheme and
 grid.
@@ -19,9 +19,9 @@ the sweep-Newton, which then converges in an iteration or two.
 
 import math
 
-from .landscape import march_path, roots_in, survey
 from .resolve import RESOLVED_HORIZON
 from .schemes import RK8
+from .shooting import march_path, roots_in, survey
 
 SHALLOW, STEEP = 'shallow', 'steep'
 CLIMBS = (SHALLOW, STEEP)
@@ -56,13 +56,13 @@ def proxy_nodes(horizon):
 
 
 def exact_survey(problem):
-    """Survey the exact climb of ``problem`` (``landscape.survey`` fields, as floats)."""
+    """Survey the exact climb of ``problem`` (``shooting.survey`` fields, as floats)."""
     return survey(RK8, problem.constants, problem.altitude, problem.speed, problem.x0,
                   problem.horizon, proxy_nodes(problem.horizon), problem.target)
 
 
 def grid_survey(problem, nodes):
-    """Survey the plan's own scheme and grid (``landscape.survey`` fields, as floats)."""
+    """Survey the plan's own scheme and grid (``shooting.survey`` fields, as floats)."""
     return survey(problem.scheme.code, problem.constants, problem.altitude, problem.speed,
                   problem.x0, problem.horizon, nodes, problem.target)
 

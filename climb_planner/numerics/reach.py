@@ -86,7 +86,7 @@ def reachable_band(initial_speed: float, horizon: float, *, initial_altitude: fl
 
     ``error`` is inf when the accuracy is not met within ``checked.MAX_DOUBLINGS`` doublings
     of the steps, or the survey of h(t_f) over gamma(0) is not resolved
-    (``landscape``; beyond RESOLVED_HORIZON s it is not held resolved): the
+    (``shooting``; beyond RESOLVED_HORIZON s it is not held resolved): the
     band is then not known. Raises ValueError on invalid
     input (the field and its rule).
     """

@@ -1,9 +1,9 @@
 """The resolved survey of H(gamma0) = h(t_f) over [-pi/2, pi/2], and the root finder.
 
-The kernels ``landscape`` runs for every climb of a survey: ``_resolve``
+The kernels ``shooting`` runs for every climb of a survey: ``_resolve``
 samples H and its slope (tangent marches) and refines until every interval
 between neighbouring samples is monotone, a located extremum, flat or an edge
-(``landscape``; docs/method.md, "The survey, resolved"); ``_read_off`` reads
+(``shooting``; docs/method.md, "The survey, resolved"); ``_read_off`` reads
 the fold, the lowest H and the roots nearest the fold, with their monotone
 pieces, off the samples; ``_root`` finds a root of H = target inside a bracket.
 """

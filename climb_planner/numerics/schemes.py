@@ -305,10 +305,11 @@ def prolong_rk8(coarse, out, d, constants):
     """
     ratio = (out.shape[1] - 1) // (coarse.shape[1] - 1)
     path = np.empty((4, ratio))
-    slope = ratio < 0           # False, as a variable: a literal would compile ``march`` again
+    # RK8 and False as variables: literals would compile ``march`` again, for them.
+    scheme, slope = np.int64(RK8), ratio < 0
     for n in range(coarse.shape[1] - 1):
         path[:, :] = math.nan               # what a march that stops early leaves
-        march(RK8, coarse[1, n], coarse[0, n], coarse[2, n], coarse[3, n], d, ratio - 1,
+        march(scheme, coarse[1, n], coarse[0, n], coarse[2, n], coarse[3, n], d, ratio - 1,
               constants, slope, path)
         for k in range(4):
             for s in range(ratio):

@@ -19,11 +19,12 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from . import accuracy as accuracy_module, climbs, landscape, resolve
+from . import accuracy as accuracy_module, climbs, resolve, shooting
 from .guess import companion_nodes, ladder, resample, warm_start, WARM_START_RESIDUAL
 from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
 from .model import AircraftParameters, checked_aircraft
-from .newton import Outcome, relative_residual, run_newton
+from .newton import Outcome, run_newton
+from .passes import relative_residual
 from .reach import reachable_from
 from .result import (BEYOND_RESOLVED, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
                      NO_VALID_CLIMB, UNCERTIFIED, UNSOLVED_GRIDS)
@@ -233,6 +234,11 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
     return plan, before
 
 
+def _whole(feet):
+    """Return an altitude [ft] rounded to a whole number, for a message's %g (nan, inf kept)."""
+    return round(feet) if math.isfinite(feet) else feet
+
+
 def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
                 initial_altitude: float = DEFAULTS['initial_altitude'],
                 initial_x: float = DEFAULTS['initial_x'], nodes: int = DEFAULTS['nodes'],
@@ -362,12 +368,12 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         newton_steps=newton_steps(iterations), iterations=iterations, step=step,
         update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,
-        bound=bound[0] if bound else math.nan, gamma0=bound[1] if bound else math.nan,
+        bound=_whole(bound[0]) if bound else math.nan, gamma0=bound[1] if bound else math.nan,
         nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy,
         climb=problem.climb, low=gap[0] if gap else math.nan,
         spare='' if problem.scheme.bound else
         f' (an estimate: at most {accuracy / ESTIMATE_MARGIN:g}, to spare)',
-        high=gap[1] if gap else math.nan, budget=landscape.MARCH_BUDGET,
+        high=gap[1] if gap else math.nan, budget=shooting.MARCH_BUDGET,
         shortest=(reachable_from(problem, exact) if status is ClimbStatus.UNREACHABLE
                   else ''))
     return ClimbSolution(
