@@ -3,7 +3,7 @@
 Starts ``climb_planner_node`` and calls it ``--plans`` times back to back with
 N drawn log-uniformly from 10^3 to 10^6 (a fixed seed: the same sizes in every
 run), then 20 paper-case plans, and prints the node's VmRSS every 15 plans and
-at the end. The node keeps the memory its plans free (``memory.keep_freed_memory``):
+at the end. The node keeps the memory its plans free (``malloc.keep_freed_memory``):
 this shows where that levels off, and that it does not keep growing.
 
 Run: python benchmarks/bench_memory.py [--plans 180]
@@ -19,7 +19,7 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
-from climb_planner.memory import keep_freed_memory  # noqa: E402
+from climb_planner.malloc import keep_freed_memory  # noqa: E402
 
 keep_freed_memory()     # the client's process too, before the imports below start threads
 

@@ -4,7 +4,7 @@ Starts ``climb_planner_node`` as a process (twice: default ``path_max_poses``
 and a full-resolution path) and calls it from a client node in this process
 that receives ~/trajectory and ~/path as raw CDR bytes, as ``climb_planner
 call`` does (and not /diagnostics). The client's process keeps the memory it
-frees, as the node's does (``memory.keep_freed_memory``, what the README advises
+frees, as the node's does (``malloc.keep_freed_memory``, what the README advises
 for a Python subscriber of ~/trajectory): with glibc's defaults each 400 kB
 message it takes costs it ~260 page faults, which cost more than the message
 (``--default-malloc`` measures that). All in one run it prints:
@@ -37,7 +37,7 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
-from climb_planner.memory import keep_freed_memory  # noqa: E402
+from climb_planner.malloc import keep_freed_memory  # noqa: E402
 
 #: Whether the client keeps glibc's defaults (``--default-malloc``); otherwise it
 #: makes the node's settings now, before the imports below start threads.

@@ -29,11 +29,11 @@ sys.path.insert(0, {test!r})
 import rclpy
 from climb_planner.client import plan_request
 from climb_planner.ros import messages
-from rosnode import PlannerClient
+from rosnode import RecordingClient
 seed, calls, timeout = {seed}, {calls}, {timeout}
 rng = random.Random(seed)
 rclpy.init()
-client = PlannerClient(raw=True, diagnostics=False)   # topics as bytes: the node is measured
+client = RecordingClient(raw=True, diagnostics=False)   # topics as bytes: the node is measured
 client.wait_for_planner()
 print('ready', flush=True)
 sys.stdin.readline()                                                    # start together

@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
-from climb_planner.memory import keep_freed_memory  # noqa: E402
+from climb_planner.malloc import keep_freed_memory  # noqa: E402
 
 keep_freed_memory()     # the client's process too, before the imports below start threads
 

@@ -53,27 +53,6 @@ def plan_request(inputs):
     return request
 
 
-def wait_until_answering(executor, client, timeout):
-    """Wait until ``client``'s ~/plan server is up and its answers reach this client.
-
-    ``wait_for_service`` returns once this client has discovered the server;
-    the server may not yet have discovered this client's response reader, and
-    Fast DDS then drops the response (it waits only 100 ms for that match). So
-    an empty request, which the node refuses at once, is sent until an answer
-    comes back. Returns False when none came within ``timeout`` s.
-    """
-    deadline = time.monotonic() + timeout
-    if not client.wait_for_service(timeout_sec=timeout):
-        return False
-    while time.monotonic() < deadline:
-        probe = client.call_async(SetParametersAtomically.Request())
-        executor.spin_until_future_complete(
-            probe, timeout_sec=min(1.0, max(0.0, deadline - time.monotonic())))
-        if probe.done():
-            return True
-    return False
-
-
 class PlannerClient:
     """A client of a running planner inside an application's own node.
 
@@ -296,7 +275,13 @@ class PlannerClient:
                 'then activate)')
 
     def _wait_answering(self, name, timeout):
-        """Probe ~/<name> with empty requests until one is answered (``wait_until_answering``)."""
+        """Probe ~/<name> with empty requests until one is answered.
+
+        ``wait_for_service`` returns once this client has discovered the server; the
+        server may not yet have discovered this client's response reader, and Fast DDS
+        then drops the response (it waits only 100 ms for that match). So an empty
+        request, which the node refuses at once, is sent until an answer comes back.
+        """
         if name in self._answering:
             return True
         client, deadline = self._clients[name], time.monotonic() + timeout

@@ -9,7 +9,7 @@ import sys
 import tempfile
 import time
 
-from climb_planner.client import plan_request, wait_until_answering
+from climb_planner.client import plan_request
 from climb_planner.ros import messages
 from climb_planner.ros.node import LATCHED, REQUESTS
 from diagnostic_msgs.msg import DiagnosticArray
@@ -122,7 +122,28 @@ class PlannerProcess:
                 self.kill()
 
 
-class PlannerClient:
+def wait_until_answering(executor, client, timeout):
+    """Wait until ``client``'s ~/plan server is up and its answers reach this client.
+
+    ``wait_for_service`` returns once this client has discovered the server;
+    the server may not yet have discovered this client's response reader, and
+    Fast DDS then drops the response (it waits only 100 ms for that match). So
+    an empty request, which the node refuses at once, is sent until an answer
+    comes back. Returns False when none came within ``timeout`` s.
+    """
+    deadline = time.monotonic() + timeout
+    if not client.wait_for_service(timeout_sec=timeout):
+        return False
+    while time.monotonic() < deadline:
+        probe = client.call_async(SetParametersAtomically.Request())
+        executor.spin_until_future_complete(
+            probe, timeout_sec=min(1.0, max(0.0, deadline - time.monotonic())))
+        if probe.done():
+            return True
+    return False
+
+
+class RecordingClient:
     """A test node: calls ~/plan, records ~/trajectory and ~/path, sets parameters."""
 
     def __init__(self, planner='/climb_planner', raw=False, diagnostics=True, topics=True):
@@ -190,7 +211,7 @@ class PlannerClient:
     def wait_for_planner(self, timeout=30.0):
         """Wait until the planner's services are up *and* their answers reach this client.
 
-        See ``client.wait_until_answering``; the parameter services are asked
+        See ``wait_until_answering``; the parameter services are asked
         for a value until one answer arrives, for the same reason.
         """
         assert wait_until_answering(self.executor, self.client, timeout), 'no planner'
@@ -225,7 +246,7 @@ def running_planner(*ros_args, planner='/climb_planner', program=None, env=None,
                     **client_options):
     """Start a planner process (``node_command``) and a client for it; yield both, stop both."""
     process = PlannerProcess(*ros_args, program=program, env=env)
-    client = PlannerClient(planner=planner, **client_options)
+    client = RecordingClient(planner=planner, **client_options)
     try:
         client.wait_for_planner()
         yield process, client

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from rclpy.clock import Clock, ClockType
 import references
-from rosnode import PAPER, PlannerClient
+from rosnode import PAPER, RecordingClient
 
 NAMESPACE = '/held'
 
@@ -44,7 +44,7 @@ def holding(monkeypatch, module, name, namespace):
     outcome = []
     server = threading.Thread(target=lambda: outcome.append(run.serve(planner, stop)))
     server.start()
-    client = PlannerClient(planner=f'{namespace}/climb_planner')
+    client = RecordingClient(planner=f'{namespace}/climb_planner')
     try:
         client.wait_for_planner()
         yield client, planner, started, release
@@ -119,7 +119,7 @@ def test_stopping_refuses_plans_that_have_not_started(held_planner):
     assert client.spin_until(started.is_set, timeout=60)
     closing = threading.Thread(target=planner.close, args=(60,))
     closing.start()
-    assert client.spin_until(lambda: planner.stopping, timeout=60)
+    assert client.spin_until(lambda: planner._closing, timeout=60)     # close() began
     second = client.call_async(plan_request({**PAPER, 'nodes': 600}))
     release.set()
     assert client.wait(first).result.successful
@@ -238,7 +238,7 @@ def test_bytes_an_rmw_would_not_read_fall_back_to_message_objects(ros, monkeypat
     stop = threading.Event()
     server = threading.Thread(target=run.serve, args=(planner, stop))
     server.start()
-    client = PlannerClient(planner='/objects/climb_planner')
+    client = RecordingClient(planner='/objects/climb_planner')
     try:
         client.wait_for_planner()
         result = client.plan({**PAPER, 'nodes': 500})

@@ -18,7 +18,7 @@ from nav_msgs.msg import Path
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosnode import DOUBLE, lifecycle_command, PAPER, PlannerClient, PlannerProcess
+from rosnode import DOUBLE, lifecycle_command, PAPER, PlannerProcess, RecordingClient
 from rosnode import raw_parameter, tool_command
 from std_msgs.msg import Float64MultiArray
 from test_lifecycle import FAULTS, processes_with
@@ -29,7 +29,7 @@ class Managed:
 
     def __init__(self, *ros_args, env=None):
         self.process = PlannerProcess(*ros_args, program=lifecycle_command(), env=env)
-        self.tester = PlannerClient()
+        self.tester = RecordingClient()
         node = self.tester.node
         self.get = node.create_client(GetState, '/climb_planner/get_state')
         self.change = node.create_client(ChangeState, '/climb_planner/change_state')

@@ -390,7 +390,7 @@ def test_big_plans_fault_no_memory_in(planner):
 
 FAULTS_SCRIPT = '''
 import queue, resource, sys, threading
-from climb_planner.memory import keep_freed_memory
+from climb_planner.malloc import keep_freed_memory
 kept = keep_freed_memory() if sys.argv[1] == 'kept' else None     # before numpy's threads
 
 import numpy as np

@@ -4,17 +4,17 @@ This module imports nothing heavy: it installs the SIGINT/SIGTERM handlers
 before rclpy, numpy and numba are imported (about half a second), so that a
 signal in that window is not lost. That matters for a node started with ``&``
 by a non-interactive shell, which starts it with SIGINT ignored. The process's
-malloc settings come next, before any import starts a thread (``memory``).
+malloc settings come next, before any import starts a thread (``malloc``).
 """
 
 from .signals import StopSignals
-from ..memory import keep_freed_memory
+from ..malloc import keep_freed_memory
 
 
 def _signals():
     """Install the stop signals and the malloc settings, then watch for signals."""
     signals = StopSignals()
-    keep_freed_memory()             # before any thread exists (``memory``)
+    keep_freed_memory()             # before any thread exists (``malloc``)
     signals.watch()
     return signals
 

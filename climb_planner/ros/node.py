@@ -219,11 +219,6 @@ class ClimbPlannerNode(PlannerParameters, Node):
         """Return the lifecycle state's label ('active' for the unmanaged node)."""
         return 'active'
 
-    @property
-    def stopping(self):
-        """Whether ``close`` was called: callbacks that start now do nothing."""
-        return self._closing
-
     def close(self, timeout):
         """Start no more callbacks; wait up to ``timeout`` s for running ones; True if none."""
         with self._idle:
@@ -242,7 +237,7 @@ class ClimbPlannerNode(PlannerParameters, Node):
         """Plan; publish only a converged plan; report the outcome on /diagnostics.
 
         An empty request is a client's probe of its response path
-        (``client.wait_until_answering``): refused as any request missing its
+        (``client.PlannerClient``'s): refused as any request missing its
         fields, but neither logged as a warning nor counted as a refusal.
         """
         settings = solution = None

@@ -22,7 +22,7 @@ from .node import ClimbPlannerNode, STOP_TIMEOUT
 from .node_parameters import StartupError
 from .signals import exit_now, StopSignals
 from .. import precompile
-from ..memory import keep_freed_memory
+from ..malloc import keep_freed_memory
 
 #: Exit status of a start refused for a parameter value (as the CLI's invalid input).
 EXIT_INVALID_PARAMETER = 2
