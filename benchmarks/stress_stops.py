@@ -26,7 +26,7 @@ def main():
     parser.add_argument('--stops', type=int, default=300)
     args = parser.parse_args()
     return subprocess.run(
-        [sys.executable, '-m', 'pytest', '-q', '-s', '-p', 'no:cacheprovider',
+        [sys.executable, '-m', 'pytest', '-q', '-s', '-n', '0', '-p', 'no:cacheprovider',
          'test/test_lifecycle.py::test_a_stop_at_any_moment_of_a_cold_start'], cwd=HERE,
         env={**os.environ, 'CLIMB_PLANNER_RANDOM_STOPS': str(args.stops)}).returncode
 

@@ -1,12 +1,25 @@
-"""Isolate every test run's DDS traffic: loopback only, a domain of its own."""
+"""Isolate every test run's DDS traffic: loopback only, a domain of its own for each worker.
 
+pytest-xdist (``-n auto`` in pytest.ini) runs the suite in a worker per core:
+the workers of one run share ``PYTEST_XDIST_TESTRUNUID``, from which each takes
+a domain of its own (consecutive ones from a base the run's id picks), so that
+no worker's nodes answer another's.
+"""
+
+import hashlib
 import os
 import random
 
 import pytest
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+_RUN = os.environ.get('PYTEST_XDIST_TESTRUNUID')
+if _RUN is not None:
+    _WORKER = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:])
+    _BASE = int(hashlib.sha256(_RUN.encode()).hexdigest(), 16) % 64
+    os.environ['ROS_DOMAIN_ID'] = str(1 + (_BASE + _WORKER) % 101)
+else:
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
 
 @pytest.fixture(scope='module')

@@ -33,39 +33,39 @@ MESSAGES = {
                            'or V <= 0 at step {step}'),
     ClimbStatus.STALLED: ('Newton stalled at iteration {iterations}: no step along the '
                           'Newton direction reduces the residual ({residual:.3g})'),
-    ClimbStatus.UNREACHABLE: ('target {target:g} ft is not reachable in {horizon:g} s from '
-                              '{speed:g} ft/s; highest reachable ~ {bound:g} ft '
+    ClimbStatus.UNREACHABLE: ('target {target:.10g} ft is not reachable in {horizon:g} s from '
+                              '{speed:g} ft/s; highest reachable ~ {bound:.10g} ft '
                               '(gamma(0) = {gamma0:.4f} rad); {shortest}'),
     ClimbStatus.INACCURATE: ('converged on {nodes} steps, but the error estimate '
                              '{error_estimate:.3g} does not meet accuracy {accuracy:g}{spare}'),
-    ClimbStatus.NO_SUCH_CLIMB: ('no {climb} climb reaches {target:g} ft in {horizon:g} s from '
+    ClimbStatus.NO_SUCH_CLIMB: ('no {climb} climb reaches {target:.10g} ft in {horizon:g} s from '
                                 '{speed:g} ft/s with gamma(0) in [-pi/2, pi/2]: h(t_f) does not '
                                 'fall below the target on that side of the highest reachable '
-                                '~ {bound:g} ft (gamma(0) = {gamma0:.4f} rad)'),
+                                '~ {bound:.10g} ft (gamma(0) = {gamma0:.4f} rad)'),
     ClimbStatus.UNRESOLVED: ('h(t_f) over gamma(0) is not resolved in [{low:.10g}, {high:.10g}] '
                              'rad within {budget} marches: whether and where the {climb} climb '
-                             'reaches {target:g} ft in {horizon:g} s is not known; try a '
+                             'reaches {target:.10g} ft in {horizon:g} s is not known; try a '
                              'slightly different horizon or initial speed'),
 }
 
 
 #: The unresolved message when the exact climb has the root no grid of ``accuracy`` mode solved.
-UNSOLVED_GRIDS = ('the exact {climb} climb reaches {target:g} ft in {horizon:g} s at gamma(0) '
+UNSOLVED_GRIDS = ('the exact {climb} climb reaches {target:.10g} ft in {horizon:g} s at gamma(0) '
                   '~ {low:.10g} rad, but no grid up to {nodes} steps solves it: ask with '
                   'nodes instead of accuracy, or another scheme')
 
 
 #: The unresolved message of a plan whose gamma(0) moves between its grids by more than
 #: a fraction of its distance to the fold or the next root (``climbs.uncertified``).
-UNCERTIFIED = ('the {climb} climb to {target:g} ft in {horizon:g} s starts within {high:.2g} '
+UNCERTIFIED = ('the {climb} climb to {target:.10g} ft in {horizon:g} s starts within {high:.2g} '
                'rad of a fold or another root, and its gamma(0) moves {low:.2g} rad between the '
                'grids of this plan ({nodes} steps): neither which climb it is nor its error is '
                'certain; try scheme rk8 with accuracy')
 
 
 #: The unresolved message of a negative verdict beyond the horizon whose surveys are held resolved.
-BEYOND_RESOLVED = ('the survey says {verdict} for {{target:g}} ft in {horizon:g} s from '
-                   '{{speed:g}} ft/s (highest seen ~ {{bound:g}} ft), but surveys are held '
+BEYOND_RESOLVED = ('the survey says {verdict} for {{target:.10g}} ft in {horizon:g} s from '
+                   '{{speed:g}} ft/s (highest seen ~ {{bound:.10g}} ft), but surveys are held '
                    'resolved up to t_f = {resolved:g} s only: a narrower climb may reach it')
 
 

@@ -235,7 +235,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
 
 
 def _whole(feet):
-    """Return an altitude [ft] rounded to a whole number, for a message's %g (nan, inf kept)."""
+    """Return an altitude [ft] rounded to whole feet, for a message (nan and inf kept)."""
     return round(feet) if math.isfinite(feet) else feet
 
 
