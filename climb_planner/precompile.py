@@ -24,6 +24,7 @@ session of its own (a terminal's Ctrl-C reaches the node only) and ends when
 this process does, however it ends; ``stop_helper`` ends it at once.
 """
 
+import functools
 import os
 import subprocess
 import sys
@@ -134,6 +135,13 @@ def callees(dispatcher, table):
     return found
 
 
+@functools.lru_cache(maxsize=None)
+def call_graph():
+    """Return {table name: the table names of its callees} (``callees``), read once."""
+    table = dispatchers()
+    return {name: callees(kernel, table) for name, kernel in table.items()}
+
+
 def schedule(workers):
     """Split ``KERNELS`` between ``workers`` processes; return their lists and the seconds.
 
@@ -143,12 +151,11 @@ def schedule(workers):
     compile; a kernel only ever waits for kernels that start before it, so no
     two wait for each other.
     """
-    table = dispatchers()
-    free, finish = [0.0] * workers, {}
+    graph, free, finish = call_graph(), [0.0] * workers, {}
     lists = [[] for _ in range(workers)]
     for entry in KERNELS:
         name = _name(entry)
-        ready = max((finish[callee] for callee in callees(table[name], table)), default=0.0)
+        ready = max((finish[callee] for callee in graph[name]), default=0.0)
         worker = min(range(workers), key=lambda w: max(free[w], ready))
         finish[name] = free[worker] = max(free[worker], ready) + entry[3]
         lists[worker].append(name)
@@ -164,10 +171,10 @@ def _compile(name, table, signatures):
 
 def _run_list(mine, wait, announce):
     """Compile ``mine`` in order: each after ``wait(its callees)``, then ``announce`` it."""
-    table = dispatchers()
+    table, graph = dispatchers(), call_graph()
     signatures = {_name(entry): entry[2] for entry in KERNELS}
     for name in mine:
-        wait(callees(table[name], table))
+        wait(graph[name])
         _compile(name, table, signatures)
         announce(name)
 
@@ -181,7 +188,7 @@ def _helper():
     """
     import queue
     import threading
-    heard, lines = set(), queue.Queue()
+    heard, done, lines = set(), set(), queue.Queue()
 
     def listen():
         for line in sys.stdin:
@@ -192,7 +199,6 @@ def _helper():
     def wait(needed):
         while not needed <= heard | done:
             heard.add(lines.get())
-    done = set()
 
     def announce(name):
         done.add(name)
