@@ -51,9 +51,10 @@ KERNELS = (
     ('numerics.schemes', '_add_scaled', ('UniTuple(f8, 4), f8, UniTuple(f8, 4)',), 0.1),
     ('numerics.schemes', '_times', ('UniTuple(f8, 3), UniTuple(f8, 3), UniTuple(f8, 3), '
                                     'UniTuple(f8, 3)',), 0.1),
-    ('numerics.schemes', 'rk8_step', (_RK8_STEP.format(True), _RK8_STEP.format(False)), 0.9),
+    ('numerics.schemes', 'rk8_step', (_RK8_STEP.format(True), _RK8_STEP.format(False),
+                                      _RK8_STEP.format(2)), 1.2),
     ('numerics.schemes', '_rk4_call',
-     ('f8[::1], f8, f8[::1], f8[::1], f8[:, ::1], f8[::1], boolean, f8[:, ::1]',), 0.5),
+     ('f8[::1], f8, f8[::1], f8[::1], f8[:, ::1], f8[::1], i8, f8[:, ::1]',), 0.6),
     ('numerics.schemes', 'march',
      ('i8, f8, f8, f8, f8, f8, i8, f8[::1], boolean, f8[:, ::1]',), 0.8),
     ('numerics.schemes', 'prolong_rk8', ('f8[:, ::1], f8[:, ::1], f8, f8[::1]',), 0.3),

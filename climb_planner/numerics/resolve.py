@@ -257,6 +257,38 @@ def _root(scheme, h0, v0, x0, d, nodes, constants, target, low, high, rising, x,
 
 
 @kernel(inline=True)
+def _hermite_root(a, b, ha, hb, sa, sb, target):
+    """Return where the cubic Hermite interpolant of the ends [a, b] meets ``target`` [rad].
+
+    Newton on the cubic from the secant's point, kept inside (a, b): the
+    start of ``_root``, a few ulps of the interpolant's error from the root,
+    so that ``_root`` takes two or three marches, not five from the middle.
+    The middle when an end is not finite.
+    """
+    middle = 0.5 * (a + b)
+    if not (math.isfinite(ha) and math.isfinite(hb) and math.isfinite(sa)
+            and math.isfinite(sb)) or ha == hb:
+        return middle
+    w = b - a
+    secant = (hb - ha) / w
+    c2 = (3.0 * secant - 2.0 * sa - sb) / w
+    c3 = (sa + sb - 2.0 * secant) / (w * w)
+    x = (target - ha) / secant              # the secant's root, from a
+    if not 0.0 < x < w:
+        x = 0.5 * w
+    for _ in range(8):
+        f = ha - target + x * (sa + x * (c2 + x * c3))
+        slope = sa + x * (2.0 * c2 + 3.0 * c3 * x)
+        if slope == 0.0:
+            break
+        following = x - f / slope
+        if not 0.0 < following < w:
+            break
+        x = following
+    return a + x
+
+
+@kernel(inline=True)
 def _piece(count, state, i, down):
     """Return the index of the sample that ends the run of monotone intervals from interval i."""
     if down:
@@ -306,7 +338,8 @@ def _read_off(scheme, h0, v0, x0, d, nodes, constants, target, count, g, hv, sv,
         if i < 0:
             continue
         root = _root(scheme, h0, v0, x0, d, nodes, constants, target, g[i], g[i + 1],
-                     above == 0, 0.5 * (g[i] + g[i + 1]), no_path, tangent)
+                     above == 0, _hermite_root(g[i], g[i + 1], hv[i], hv[i + 1], sv[i],
+                                               sv[i + 1], target), no_path, tangent)
         row[3 + above] = root
         if math.isfinite(root):
             row[8 + 2 * above] = g[_piece(count, state, i, True)]

@@ -26,6 +26,9 @@ from .._jit import kernel
 
 #: Kernel codes of the schemes (``Scheme.code``).
 EULER, RK4, RK8 = 0, 1, 2
+#: The steps' ``linearise`` for one direction's image only (``march``'s slope);
+#: False and True: the map alone, the map with A_n and g_n.
+TANGENT = 2
 
 
 class Scheme(NamedTuple):
@@ -166,16 +169,31 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
     Phi(u) = u + d (k1 + 2 k2 + 2 k3 + k4) / 6 with k1 = f(u), k2 = f(u + d k1 / 2),
     k3 = f(u + d k2 / 2), k4 = f(u + d k3); dPhi/du follows the stages:
     dk_i = J(stage_i) ds_i, ds_i = I + c_i d dk_{i-1}, over the h, gamma, V
-    columns (f ignores x: so does every stage). Parameters as for ``euler_step``.
+    columns (f ignores x: so does every stage). ``linearise`` TANGENT: the
+    same chain rule for one direction, g[:3] on entry, ``A_n g[:3]`` in g[:3]
+    on exit (``march``'s slope), A and g[3] untouched. Parameters as for
+    ``euler_step``.
     """
     stage = (u_n[0], u_n[1], u_n[2])        # h, gamma, V of the stage (f ignores x)
     increment = (0.0, 0.0, 0.0, 0.0)
     zeros = (0.0, 0.0, 0.0)
     dk = (zeros, zeros, zeros, zeros)       # d k_i / du of the stage just done
+    direction = (g[0], g[1], g[2]) if linearise == TANGENT else zeros
+    moved = direction                       # the direction's image so far, A_n - I
+    tangent = zeros                         # d k_i along the direction
     for i in range(4):
         weight = d / 6.0 if i == 0 or i == 3 else d / 3.0
         k_i, jac = rhs_and_jacobian(stage[0], stage[1], stage[2], constants)
-        if linearise:
+        if linearise == TANGENT:            # dk_i = J (t + c_i d dk_{i-1}) t
+            c = 0.0 if i == 0 else (d if i == 3 else 0.5 * d)
+            ds = (direction[0] + c * tangent[0], direction[1] + c * tangent[1],
+                  direction[2] + c * tangent[2])
+            tangent = (jac[0][0] * ds[0] + jac[0][1] * ds[1] + jac[0][2] * ds[2],
+                       jac[1][0] * ds[0] + jac[1][1] * ds[1] + jac[1][2] * ds[2],
+                       jac[2][0] * ds[0] + jac[2][1] * ds[1] + jac[2][2] * ds[2])
+            moved = (moved[0] + weight * tangent[0], moved[1] + weight * tangent[1],
+                     moved[2] + weight * tangent[2])
+        elif linearise:
             if i > 0:                       # dk_i = J ds_i, c the stage's step from u_n
                 c = d if i == 3 else 0.5 * d
                 d0 = (1.0 + c * dk[0][0], c * dk[0][1], c * dk[0][2])
@@ -192,7 +210,9 @@ def rk4_step(u_n, d, constants, phi, a, g, linearise, scratch):
         stage = (u_n[0] + c_next * k_i[0], u_n[1] + c_next * k_i[1], u_n[2] + c_next * k_i[2])
     for k in range(4):
         phi[k] = u_n[k] + increment[k]
-    if linearise:
+    if linearise == TANGENT:
+        g[0], g[1], g[2] = moved
+    elif linearise:
         _finish(u_n, increment, a, g)
 
 
@@ -204,19 +224,28 @@ def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
     dPhi/du follows the stages: dk_i = J(s_i) ds_i, ds_i = I + d sum_{j<i} a_ij
     dk_j, over the h, gamma, V columns (f ignores x). ``scratch``
     (STEP_SCRATCH) keeps row i: k_i (0-3) and dk_i (4-15, row-major 4 x 3) for
-    the stages after it. Other parameters as for ``euler_step``.
+    the stages after it. ``linearise`` TANGENT: the same for one direction, as
+    in ``rk4_step`` (dk_i's h, gamma, V in 4-6). Other parameters as for
+    ``euler_step``.
     """
     increment = (0.0, 0.0, 0.0, 0.0)
+    direction = (g[0], g[1], g[2]) if linearise == TANGENT else (0.0, 0.0, 0.0)
+    moved = direction                       # the direction's image so far
     for i in range(RK8_STAGES):
         s0, s1, s2 = u_n[0], u_n[1], u_n[2]
         d0, d1, d2 = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)     # ds_i's rows
+        t0, t1, t2 = direction                                              # or ds_i t
         for j in range(i):
             c = d * RK8_A[i, j]
             if c != 0.0:
                 s0 += c * scratch[j, 0]
                 s1 += c * scratch[j, 1]
                 s2 += c * scratch[j, 2]
-                if linearise:
+                if linearise == TANGENT:
+                    t0 += c * scratch[j, 4]
+                    t1 += c * scratch[j, 5]
+                    t2 += c * scratch[j, 6]
+                elif linearise:
                     d0 = (d0[0] + c * scratch[j, 4], d0[1] + c * scratch[j, 5],
                           d0[2] + c * scratch[j, 6])
                     d1 = (d1[0] + c * scratch[j, 7], d1[1] + c * scratch[j, 8],
@@ -228,7 +257,13 @@ def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
         increment = _add_scaled(increment, weight, f)
         for r in range(4):
             scratch[i, r] = f[r]
-        if linearise:                       # dk_i = J ds_i, row by row; A - I += weight dk_i
+        if linearise == TANGENT:            # dk_i t = J ds_i t, for h, gamma, V
+            for r in range(3):
+                dk_t = jac[r][0] * t0 + jac[r][1] * t1 + jac[r][2] * t2
+                scratch[i, 4 + r] = dk_t
+            moved = (moved[0] + weight * scratch[i, 4], moved[1] + weight * scratch[i, 5],
+                     moved[2] + weight * scratch[i, 6])
+        elif linearise:                     # dk_i = J ds_i, row by row; A - I += weight dk_i
             for r in range(4):
                 dk = _times(jac[r], d0, d1, d2)
                 for col in range(3):
@@ -236,7 +271,9 @@ def rk8_step(u_n, d, constants, phi, a, g, linearise, scratch):
                     a[r, col] = (0.0 if i == 0 else a[r, col]) + weight * dk[col]
     for r in range(4):
         phi[r] = u_n[r] + increment[r]
-    if linearise:
+    if linearise == TANGENT:
+        g[0], g[1], g[2] = moved
+    elif linearise:
         _finish(u_n, increment, a, g)
 
 
@@ -270,24 +307,28 @@ def march(scheme, gamma0, h0, v0, x0, d, nodes, constants, slope, path):
     scratch = np.empty(STEP_SCRATCH)
     keep = path.shape[1] == nodes + 1
     s0, s1, s2 = 0.0, 1.0, 0.0              # d(h, gamma, V) / d gamma(0)
+    mode = TANGENT if slope else 0
     for n in range(nodes):
         if keep:
             for k in range(4):
                 path[k, n] = u_n[k]
+        g[0], g[1], g[2] = s0, s1, s2       # the direction, for TANGENT
         if scheme == EULER:
             euler_step(u_n, d, constants, phi, a, g, slope, scratch)
         elif scheme == RK4:
-            _rk4_call(u_n, d, constants, phi, a, g, slope, scratch)
-        elif slope:     # rk8_step with a literal flag: the Newton passes' two specialisations
-            rk8_step(u_n, d, constants, phi, a, g, True, scratch)
+            _rk4_call(u_n, d, constants, phi, a, g, mode, scratch)
+        elif slope:     # rk8_step with a literal flag: one specialisation each
+            rk8_step(u_n, d, constants, phi, a, g, TANGENT, scratch)
         else:
             rk8_step(u_n, d, constants, phi, a, g, False, scratch)
         if not (phi[2] > 0.0 and math.isfinite(phi[0] + phi[1] + phi[2])):
             return -math.inf, math.nan, math.nan
-        if slope:
+        if scheme == EULER and slope:       # A_n s: Euler's A is cheap, its Jacobian at hand
             s0, s1, s2 = (a[0, 0] * s0 + a[0, 1] * s1 + a[0, 2] * s2,
                           a[1, 0] * s0 + a[1, 1] * s1 + a[1, 2] * s2,
                           a[2, 0] * s0 + a[2, 1] * s1 + a[2, 2] * s2)
+        elif slope:
+            s0, s1, s2 = g[0], g[1], g[2]
         for k in range(4):
             u_n[k] = phi[k]
     if keep:
