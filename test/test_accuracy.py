@@ -156,3 +156,18 @@ def test_rk8_bounds_hold_against_the_exact_climb(seed):
         assert plan.converged, plan.message
         assert abs(plan.gamma[0] - truth) <= plan.error_estimate * (
             1.0 + np.max(np.abs(plan.gamma)))
+
+
+@pytest.mark.parametrize('ratio, coarser_ratio', [(2.0, 2.0), (2.0, 4.0), (1.5, 2.0)])
+@pytest.mark.parametrize('order', [1.0, 2.5, 3.4, 4.0])
+def test_the_observed_order_is_the_order_the_differences_fall_with(ratio, coarser_ratio, order):
+    """Three grids L < M < N whose errors are C n^-p: the differences give p back."""
+    coarse = 12.0
+    middle, fine = coarse * coarser_ratio, coarse * coarser_ratio * ratio
+    error = {n: 3.7 * n ** -order for n in (coarse, middle, fine)}
+    difference, coarser = error[middle] - error[fine], error[coarse] - error[middle]
+    assert accuracy.observed_order(difference, coarser, ratio, coarser_ratio, 4) == \
+        pytest.approx(order, abs=1e-9)
+    # Beyond the scheme's order, or below 1, the bounds.
+    assert accuracy.observed_order(difference, coarser * 1e6, ratio, coarser_ratio, 4) == 4.0
+    assert accuracy.observed_order(difference, difference * 1e-3, ratio, coarser_ratio, 4) == 1.0

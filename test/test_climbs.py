@@ -130,6 +130,34 @@ def test_the_other_climb_on_a_runge_kutta_grid(scheme, nodes):
         assert solution.other_climb_gamma0 == pytest.approx(theirs, abs=1e-11)
 
 
+@pytest.mark.parametrize('scheme', ['euler', 'rk4', 'rk8'])
+def test_a_march_gives_h_and_its_slope(scheme):
+    """The survey's march: H(gamma0) and dH/dgamma0 (its tangent along gamma(0)).
+
+    Against the scheme's recursion written again (``references``), H to
+    rounding and the slope to a central difference of it.
+    """
+    from climb_planner.numerics.model import PAPER_AIRCRAFT
+    from climb_planner.numerics.schemes import march, SCHEMES
+    final = {'euler': lambda *a: references.euler_final_state(*a)[0],
+             'rk4': references.runge_kutta_final_altitude,
+             'rk8': lambda *a: references.runge_kutta_final_altitude(
+                 *a, tableau=references.RK8_TABLEAU)}[scheme]
+    rng = np.random.default_rng(8)
+    for _ in range(12):
+        g0, v0, h0 = rng.uniform(-1.4, 1.4), rng.uniform(300.0, 1500.0), rng.uniform(0.0, 4e4)
+        horizon, nodes = rng.uniform(5.0, 120.0), int(rng.integers(1, 40))
+        h, slope, _ = march(SCHEMES[scheme].code, g0, h0, v0, 0.0, horizon / nodes, nodes,
+                            PAPER_AIRCRAFT.kernel_constants(), True, np.empty((4, 0)))
+        if not math.isfinite(h):
+            continue
+        step = 1e-5
+        difference = (final(g0 + step, h0, v0, 0.0, horizon, nodes)
+                      - final(g0 - step, h0, v0, 0.0, horizon, nodes)) / (2.0 * step)
+        assert h == pytest.approx(final(g0, h0, v0, 0.0, horizon, nodes), rel=1e-11, abs=1e-7)
+        assert slope == pytest.approx(difference, rel=1e-5, abs=1e-3)
+
+
 def test_gamma0_is_reported_in_minus_pi_to_pi():
     """A plan whose Newton lands a turn away reports the same climb in (-pi, pi]."""
     solution = solve_climb(35000.0, 960.0, 40.0, nodes=2000)

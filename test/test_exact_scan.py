@@ -232,6 +232,21 @@ def test_one_unresolvable_cell_does_not_fail_the_map():
     assert np.isfinite(cells.error).sum() >= 30
 
 
+@pytest.mark.slow
+def test_beyond_300_s_a_plan_on_another_root_is_not_converged():
+    """1300 ft/s for 600 s: H has two dozen roots of 5647.4 ft from -0.89 rad up.
+
+    Newton from the ladder lands on one near -0.84 rad, and the survey of the
+    plan's own grid (Euler, 0.3 s steps) puts its shallow climb there too; the
+    exact survey's is 1.2169 rad, 4.5e-4 rad from the end of its monotone
+    piece. The plan moves 2 rad from it: not certified, so not converged.
+    """
+    solution = solve_climb(5647.4, 1300.0, 600.0, nodes=2000)
+    exact = landscape(1300.0, 600.0, 0.0, 5647.4)
+    assert len(exact['roots']) > 10
+    assert not plan_verdict(solution, exact, 5647.4, 1300.0, 600.0, 0.0, 'shallow', 0.0)
+
+
 def test_a_survey_out_of_budget_says_unresolved(monkeypatch):
     from climb_planner.numerics import shooting as module
     monkeypatch.setattr(module, 'MARCH_BUDGET', 36)     # the first samples and three more

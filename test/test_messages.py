@@ -175,6 +175,21 @@ def test_reason_round_trip_and_matching(solution):
     assert (third.label, third.size, third.stride) == ('plan=7', 1, 1)
 
 
+@pytest.mark.parametrize('horizon', [300.0, 301.0])
+def test_the_rebuilt_message_is_the_plans_own(horizon):
+    """Beyond t_f = 300 s a converged plan says its climb rests on a survey not held resolved.
+
+    The message is not in the reason: the subscriber rebuilds it, from the
+    iterations, the climb and the trajectory's t_f, the same as the solver's.
+    """
+    solution = solve_climb(30000.0, 960.0, horizon)
+    assert solution.converged, solution.message
+    assert ('not held resolved' in solution.message) == (horizon > 300.0)
+    reason = messages.plan_reason(1, Time(sec=1, nanosec=2), solution)
+    rebuilt = messages.solution_from_messages(reason, trajectory(solution, 1))
+    assert rebuilt.message == solution.message
+
+
 def value(**fields):
     """Build a request Parameter named 'horizon' with these ParameterValue fields."""
     return Parameter(name='horizon', value=ParameterValue(**fields))

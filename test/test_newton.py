@@ -94,14 +94,14 @@ def test_a_pivot_whose_inverse_overflows_is_singular():
 
 
 def test_a_failed_coarse_grid_restarts_the_ladder_and_the_plan_still_converges(monkeypatch):
-    """1300 ft/s for 600 s, where a coarse grid of the ladder fails: the plan is still a root.
+    """1100 ft/s for 200 s down to -2000 ft, where a coarse grid of the ladder fails.
 
-    A root of the plan's own recursion: Euler marched again from its gamma(0)
-    (``references.euler_final_state``) ends on the target with its final state,
-    and the paper's formulas leave no residual. (Which climb it is goes
-    unasserted: beyond 300 s the surveys are not held resolved.)
+    The plan is still the shallow root of its own recursion: single shooting
+    on the Euler recursion finds the same gamma(0), Euler marched again from
+    it (``references.euler_final_state``) ends on the target with its final
+    state, and the paper's formulas leave no residual.
     """
-    target, speed, horizon = 5647.4, 1300.0, 600.0
+    target, speed, horizon = -2000.0, 1100.0, 200.0
     failed = []
 
     def recording(problem_, u, quadratic_constant):
@@ -114,6 +114,8 @@ def test_a_failed_coarse_grid_restarts_the_ladder_and_the_plan_still_converges(m
     solution = solve_climb(target, speed, horizon, nodes=2000)
     assert failed, 'the case no longer fails on a coarse grid: it tests nothing here'
     assert solution.converged, solution.message
+    assert solution.gamma[0] == pytest.approx(
+        references.euler_shooting(target, speed, horizon, 2000)[0], abs=1e-9)
     final = references.euler_final_state(solution.gamma[0], 0.0, speed, 0.0, horizon, 2000)
     assert final[0] == pytest.approx(target, abs=1e-4)
     assert [solution.state(-1)[name] for name in ('gamma', 'V', 'x')] == pytest.approx(

@@ -195,6 +195,8 @@ def observed_order(difference, coarser_difference, ratio, coarser_ratio, order):
         return 1.0
     if quotient >= shown(order):
         return float(order)
+    if ratio == coarser_ratio:              # shown(p) = ratio^p: in closed form
+        return min(max(math.log(quotient) / math.log(ratio), 1.0), float(order))
     low, high = 1.0, float(order)
     for _ in range(50):
         middle = 0.5 * (low + high)

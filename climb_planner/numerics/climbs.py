@@ -19,7 +19,6 @@ the sweep-Newton, which then converges in an iteration or two.
 
 import math
 
-from .resolve import RESOLVED_HORIZON
 from .schemes import RK8
 from .shooting import march_path, roots_in, survey
 
@@ -94,8 +93,8 @@ def uncertified(problem, u, companion, exact):
     known.
     """
     root = exact[problem.climb]
-    if not math.isfinite(root) or problem.horizon > RESOLVED_HORIZON:
-        return None     # beyond it the survey does not claim its roots (``resolve``)
+    if not math.isfinite(root):
+        return None
     margin = min(root - exact[problem.climb + '_low'], exact[problem.climb + '_high'] - root)
     shift = abs(wrapped(u[1, 0]) - root)
     coarse = abs(wrapped(companion[1][1, 0]) - root) if companion is not None else 0.0

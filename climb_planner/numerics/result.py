@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from .model import STATE_NAMES
+from .resolve import RESOLVED_HORIZON
 
 
 class ClimbStatus(str, Enum):
@@ -69,6 +70,28 @@ BEYOND_RESOLVED = ('the survey says {verdict} for {{target:.10g}} ft in {horizon
                    'resolved up to t_f = {resolved:g} s only: a narrower climb may reach it')
 
 
+#: The end of a converged plan's message beyond the horizon whose surveys are held resolved.
+UNCHECKED_CLIMB = ('; beyond t_f = {resolved:g} s surveys are not held resolved: that it is the '
+                   '{climb} climb rests on one')
+
+
+def beyond_resolved_note(horizon, climb):
+    """Return the end of a converged plan's message: UNCHECKED_CLIMB beyond t_f = 300 s, else ''.
+
+    Beyond RESOLVED_HORIZON a plan's climb is checked against a survey that
+    can miss narrow features (``resolve``), and the message says so.
+    """
+    if not horizon > RESOLVED_HORIZON:
+        return ''
+    return UNCHECKED_CLIMB.format(resolved=RESOLVED_HORIZON, climb=climb)
+
+
+def converged_message(iterations, horizon, climb):
+    """Return a converged plan's message: its Newton iterations and ``beyond_resolved_note``."""
+    return (MESSAGES[ClimbStatus.CONVERGED].format(newton_steps=newton_steps(iterations))
+            + beyond_resolved_note(horizon, climb))
+
+
 #: The end of an unreachable message when every climb stops being valid (V <= 0).
 NO_VALID_CLIMB = ('; no gamma(0) in [-pi/2, pi/2] keeps V > 0 over the horizon on this grid; '
                   '{shortest}')
@@ -77,6 +100,22 @@ NO_VALID_CLIMB = ('; no gamma(0) in [-pi/2, pi/2] keeps V > 0 over the horizon o
 def newton_steps(count):
     """Return '1 Newton iteration' or 'N Newton iterations'."""
     return f'{count} Newton iteration' + ('' if count == 1 else 's')
+
+
+def sample_times(horizon, samples):
+    """Return ``np.linspace(0.0, horizon, samples)`` [s], bit for bit, at a quarter of its cost.
+
+    (linspace's argument handling is about 10 us, 5% of a small plan.)
+    """
+    t = np.arange(samples, dtype=float)
+    t *= horizon / (samples - 1)
+    t[-1] = horizon
+    return t
+
+
+def whole_feet(feet):
+    """Return an altitude [ft] rounded to whole feet, for a message (nan and inf kept)."""
+    return round(feet) if math.isfinite(feet) else feet
 
 
 @dataclass(frozen=True, eq=False)

@@ -26,8 +26,9 @@ from .model import AircraftParameters, checked_aircraft
 from .newton import Outcome, run_newton
 from .passes import relative_residual
 from .reach import reachable_from
-from .result import (BEYOND_RESOLVED, ClimbSolution, ClimbStatus, MESSAGES, newton_steps,
-                     NO_VALID_CLIMB, UNCERTIFIED, UNSOLVED_GRIDS)
+from .result import (BEYOND_RESOLVED, beyond_resolved_note, ClimbSolution, ClimbStatus, MESSAGES,
+                     newton_steps, NO_VALID_CLIMB, sample_times, UNCERTIFIED, UNSOLVED_GRIDS,
+                     whole_feet)
 from .schemes import SCHEMES
 
 
@@ -234,11 +235,6 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
     return plan, before
 
 
-def _whole(feet):
-    """Return an altitude [ft] rounded to whole feet, for a message (nan and inf kept)."""
-    return round(feet) if math.isfinite(feet) else feet
-
-
 def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
                 initial_altitude: float = DEFAULTS['initial_altitude'],
                 initial_x: float = DEFAULTS['initial_x'], nodes: int = DEFAULTS['nodes'],
@@ -368,7 +364,7 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         newton_steps=newton_steps(iterations), iterations=iterations, step=step,
         update=update, residual=residual,
         target=problem.target, horizon=problem.horizon, speed=problem.speed,
-        bound=_whole(bound[0]) if bound else math.nan, gamma0=bound[1] if bound else math.nan,
+        bound=whole_feet(bound[0]) if bound else math.nan, gamma0=bound[1] if bound else math.nan,
         nodes=u.shape[1] - 1, error_estimate=plan.error_estimate, accuracy=accuracy,
         climb=problem.climb, low=gap[0] if gap else math.nan,
         spare='' if problem.scheme.bound else
@@ -376,8 +372,10 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         high=gap[1] if gap else math.nan, budget=shooting.MARCH_BUDGET,
         shortest=(reachable_from(problem, exact) if status is ClimbStatus.UNREACHABLE
                   else ''))
+    if status in (ClimbStatus.CONVERGED, ClimbStatus.INACCURATE):
+        message += beyond_resolved_note(problem.horizon, problem.climb)
     return ClimbSolution(
-        t=np.linspace(0.0, problem.horizon, u.shape[1]), h=u[0], gamma=gamma, V=u[2], x=u[3],
+        t=sample_times(problem.horizon, u.shape[1]), h=u[0], gamma=gamma, V=u[2], x=u[3],
         converged=status is ClimbStatus.CONVERGED, status=status, message=message,
         iterations=iterations, residual=residual, update=update,
         residual_history=history, solve_time_s=time.perf_counter() - started,

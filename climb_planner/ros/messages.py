@@ -31,7 +31,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from . import cdr, poses
 from ..numerics.inputs import check_input, REQUIRED_INPUTS
 from ..numerics.model import STATE_NAMES
-from ..numerics.result import ClimbSolution, ClimbStatus, MESSAGES, newton_steps
+from ..numerics.result import ClimbSolution, ClimbStatus, converged_message
 
 TRAJECTORY_LABEL = 't,' + ','.join(STATE_NAMES)
 SAMPLE_LABEL = 'sample'
@@ -364,8 +364,8 @@ def solution_from_messages(reason, trajectory):
     arrays = trajectory_arrays(trajectory)
     return ClimbSolution(
         converged=True, status=ClimbStatus.CONVERGED,
-        message=MESSAGES[ClimbStatus.CONVERGED].format(
-            newton_steps=newton_steps(int(fields['iterations']))),
+        message=converged_message(int(fields['iterations']), float(arrays['t'][-1]),
+                                  fields['climb']),
         iterations=int(fields['iterations']), residual=float(fields['residual']),
         update=float(fields['update']), error_estimate=float(fields['error_estimate']),
         solve_time_s=float(fields['solve_time_s']),
