@@ -1,15 +1,16 @@
-"""Plan cost of this checkout against others, case by case, in alternated fresh processes.
+"""Plan cost of this checkout against others, case by case, batches interleaved.
 
-    python benchmarks/bench_plans.py [--rounds 6] [--batch 20] [CHECKOUT ...]
+    python benchmarks/bench_plans.py [--rounds 30] [--batch 10] CHECKOUT [CHECKOUT ...]
 
-Each round runs, for this checkout and each CHECKOUT given (another revision's
-tree, e.g. from ``git worktree add ../base <revision>``), one fresh process
-that imports that tree's ``solve_climb``, warms it up (its kernel cache is the
-tree's own), then times every case of CASES as the best of five batches of
-``--batch`` plans [us a plan]. The order of the checkouts alternates from round
-to round; the figures are the medians over rounds of each checkout's time and
-of the paired ratio (this checkout / the other, within a round), since a
-machine's speed drifts within minutes.
+One process per checkout (this one and each CHECKOUT given: another revision's
+tree, e.g. from ``git worktree add ../base <revision>``) imports that tree's
+``solve_climb`` and warms it up (its kernel cache is the tree's own). Then,
+round after round and case after case, each process in turn (the order
+alternating) times one batch of ``--batch`` plans of the case [us a plan]. A
+shared machine's speed swings by 1.5x within seconds; batches a few
+milliseconds apart see the same speed, so each round's ratio (this checkout /
+the other) is paired. The figures are the medians over rounds of each
+checkout's time and of the paired ratios, with the middle half of the ratios.
 """
 
 import argparse
@@ -32,59 +33,80 @@ CASES = [
                                         'accuracy': 1e-9}),
 ]
 
-#: Run in each fresh process: {case: us a plan} as JSON.
+#: Run in each process: read a case's index per line, answer us a plan of one batch.
 CODE = """
-import json, sys, time
+import sys, time
 sys.path.insert(0, {tree!r})
 from climb_planner import solve_climb
-cases = {cases!r}
-out = {{}}
-for name, extra in cases:
-    arguments = {{'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0, **extra}}
+cases = [{{'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0, **extra}}
+         for _, extra in {cases!r}]
+for arguments in cases:
     for _ in range(3):
         solve_climb(**arguments)
-    best = float('inf')
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range({batch}):
-            solve_climb(**arguments)
-        best = min(best, (time.perf_counter() - start) / {batch})
-    out[name] = best * 1e6
-print(json.dumps(out))
+print('ready', flush=True)
+for line in sys.stdin:
+    arguments = cases[int(line)]
+    start = time.perf_counter()
+    for _ in range({batch}):
+        solve_climb(**arguments)
+    print((time.perf_counter() - start) / {batch} * 1e6, flush=True)
 """
 
 
-def measure(tree, batch):
-    """Return {case: us a plan} measured in a fresh process on ``tree``."""
-    code = CODE.format(tree=str(tree), cases=CASES, batch=batch)
-    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                          check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+class Checkout:
+    """A warmed-up process of one tree that times batches on request."""
+
+    def __init__(self, tree, batch):
+        self.process = subprocess.Popen(
+            [sys.executable, '-c', CODE.format(tree=str(tree), cases=CASES, batch=batch)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        if self.process.stdout.readline().strip() != 'ready':
+            raise SystemExit(f'{tree}: the measuring process did not start')
+
+    def time(self, case):
+        """Return us a plan of one batch of CASES[case]."""
+        self.process.stdin.write(f'{case}\n')
+        self.process.stdin.flush()
+        return float(self.process.stdout.readline())
+
+    def close(self):
+        self.process.stdin.close()
+        self.process.wait()
+
+
+def quartiles(values):
+    """Return the lower and upper quartiles of ``values``."""
+    q = statistics.quantiles(values, n=4)
+    return q[0], q[2]
 
 
 def main():
     """Run the rounds and print the medians and the paired ratios."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('checkouts', nargs='*', type=Path)
-    parser.add_argument('--rounds', type=int, default=6)
-    parser.add_argument('--batch', type=int, default=20)
+    parser.add_argument('checkouts', nargs='+', type=Path)
+    parser.add_argument('--rounds', type=int, default=30)
+    parser.add_argument('--batch', type=int, default=10)
     options = parser.parse_args()
     trees = [HERE, *options.checkouts]
-    for tree in trees:                  # fill each tree's kernel cache before timing
-        measure(tree, 1)
-    times = {tree: [] for tree in trees}
+    checkouts = [Checkout(tree, options.batch) for tree in trees]
+    times = [[[] for _ in CASES] for _ in trees]
     for round_ in range(options.rounds):
-        for tree in (trees if round_ % 2 == 0 else trees[::-1]):
-            times[tree].append(measure(tree, options.batch))
-    print(f'{options.rounds} rounds, best of 5 batches of {options.batch} plans each')
-    for name, _ in CASES:
+        for case in range(len(CASES)):
+            order = range(len(trees)) if round_ % 2 == 0 else reversed(range(len(trees)))
+            for k in order:
+                times[k][case].append(checkouts[k].time(case))
+    for checkout in checkouts:
+        checkout.close()
+    print(f'{options.rounds} rounds of one batch of {options.batch} plans per checkout and '
+          'case, interleaved')
+    for case, (name, _) in enumerate(CASES):
         line = [f'{name:32s}']
-        for tree in trees:
-            line.append(f'{statistics.median(r[name] for r in times[tree]):9.1f} us')
-        for tree in trees[1:]:
-            ratios = [ours[name] / theirs[name] for ours, theirs in zip(times[HERE], times[tree])]
-            line.append(f'ratio {statistics.median(ratios):.3f} ({min(ratios):.3f}-'
-                        f'{max(ratios):.3f})')
+        for k in range(len(trees)):
+            line.append(f'{statistics.median(times[k][case]):9.1f} us')
+        for k in range(1, len(trees)):
+            ratios = [ours / theirs for ours, theirs in zip(times[0][case], times[k][case])]
+            low, high = quartiles(ratios)
+            line.append(f'ratio {statistics.median(ratios):.3f} ({low:.3f}-{high:.3f})')
         print('  '.join(line))
     print('checkouts: ' + ', '.join(['this', *map(str, options.checkouts)]))
 
