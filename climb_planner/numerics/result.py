@@ -165,7 +165,8 @@ class ClimbSolution:
         measured). A warm start from this plan starts with it.
     climb : str
         'shallow' or 'steep': the climb asked for (``climbs``), which a
-        converged plan is.
+        converged plan is (beyond t_f = 300 s, as far as a survey not held
+        resolved tells: the message says so).
     other_climb_gamma0 : float or None
         gamma(0) [rad] of the other climb to the same target on the plan's
         scheme and grid (within ~1e-7 rad, ``climbs.other_climb``); None when
