@@ -14,7 +14,6 @@ checkout's time and of the paired ratios, with the middle half of the ratios.
 """
 
 import argparse
-import json
 from pathlib import Path
 import statistics
 import subprocess

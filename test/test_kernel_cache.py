@@ -83,10 +83,23 @@ def test_every_request_finds_its_kernels_compiled():
         'numerics.passes._residual_rk8', 'numerics.shooting._run',
         'numerics.schemes.prolong_rk8',
         'numerics.sweep.back_substitute', 'ros.poses._fill_poses')} <= compiled
-    # One specialisation per kernel (0: inlined into its callers, or loaded from the cache),
-    # rk8_step's two: its callers pass a literal True or False.
-    assert all(count <= (2 if name.endswith('.rk8_step') else 1)
+    # At most the table's specialisations per kernel (0: inlined into its callers, or loaded
+    # from the cache); rk8_step's are one per literal linearise flag its callers pass.
+    allowed = specialisations()
+    assert all(count <= allowed.get(name.rsplit('.', 1)[1], 1)
                for name, count in result['before'].items()), result['before']
+
+
+def specialisations():
+    """Return {kernel's name: its signatures in ``precompile.KERNELS``} (the names are unique).
+
+    By its table name and by its Python function's (``sweep.forward_step`` is
+    ``_forward_step``'s).
+    """
+    counts = {}
+    for entry, kernel in zip(precompile.KERNELS, precompile.dispatchers().values()):
+        counts[entry[1]] = counts[kernel.py_func.__qualname__] = len(entry[2])
+    return counts
 
 
 #: A sitecustomize that records the kernels numba compiles in each process it starts in
@@ -144,8 +157,9 @@ def test_a_cold_start_compiles_no_kernel_twice(tmp_path):
              for kernel in precompile.dispatchers().values()}
     assert first | second == table
     assert f'compiling {len(precompile.KERNELS)} kernels into {tmp_path / "cache"}' in done.stdout
+    allowed = specialisations()
     for names in processes:     # once each (rk8_step: once for each literal flag)
-        assert all(names.count(name) <= (2 if name.endswith('.rk8_step') else 1)
+        assert all(names.count(name) <= allowed.get(name.rsplit('.', 1)[1], 1)
                    for name in names), names
 
 
