@@ -206,6 +206,16 @@ def test_a_pilot_grid_verdict_is_not_final():
                            17534.03319618523, modes=[('rk8', 1e-8)], climbs=('shallow',))
 
 
+def test_an_accuracy_plans_negative_answer_gives_the_exact_highest():
+    """rk8 on its 4-step pilot (62.5 s steps) sees -34143 ft; the exact climb reaches 105136 ft."""
+    exact = landscape(500.0, 250.0, 0.0)
+    for scheme, accuracy in (('rk8', 1e-8), ('rk4', 1e-6)):
+        solution = solve_climb(150000.0, 500.0, 250.0, scheme=scheme, accuracy=accuracy)
+        assert solution.status.value == 'unreachable'
+        assert solution.highest_reachable == pytest.approx(exact['highest'], rel=1e-8)
+        assert f'highest reachable ~ {round(exact["highest"])} ft' in solution.message
+
+
 def test_the_band_is_within_its_error():
     band = reachable_band(838.084, 283.074, initial_altitude=10728.8)
     assert not band_verdict(band.highest, band.error, landscape(838.084, 283.074, 10728.8))

@@ -338,6 +338,9 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
         plan, before = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact), 0
     u, (status, iterations, residual, update, history, step, _), bound = (
         plan.u, plan.outcome, plan.bound)
+    if accuracy and status in (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB):
+        # Accuracy mode speaks of the exact climb: its survey's highest, not a coarse grid's.
+        bound = (exact['highest'], exact['fold_gamma0'], bound[2] if bound else None)
     turns = climbs.wrapped(u[1, 0]) - u[1, 0]
     gamma = u[1] + turns if turns else u[1]
     if status is ClimbStatus.CONVERGED and accuracy and not _meets(plan, accuracy, problem.scheme):
