@@ -213,3 +213,28 @@ def test_more_wing_area_needs_a_flatter_start():
 def test_unknown_scheme_is_refused():
     with pytest.raises(ValueError, match='scheme must be one of euler, rk4, rk8'):
         solve_climb(35000.0, 960.0, 40.0, scheme='rk45')
+
+
+def test_a_negative_answer_follows_the_exact_fold_onto_its_grid(monkeypatch):
+    """The resolved exact survey has no such climb: its verdict stands, with the bound the
+    plan's grid's own highest where the exact fold leads on it; the grid is not surveyed."""
+    from climb_planner.numerics import climbs
+
+    def no_survey(*arguments):
+        raise AssertionError("the plan's grid was surveyed")
+    monkeypatch.setattr(climbs, 'grid_survey', no_survey)
+    bound, _ = references.euler_highest_reachable(960.0, 40.0, 10000)
+    for target, climb, status in ((40000.0, 'shallow', ClimbStatus.UNREACHABLE),
+                                  (-60000.0, 'steep', ClimbStatus.NO_SUCH_CLIMB)):
+        solution = solve_climb(target, 960.0, 40.0, climb=climb)
+        assert solution.status is status, solution.message
+        assert solution.highest_reachable == pytest.approx(bound, abs=1e-3)
+
+
+def test_a_grid_that_reaches_what_the_exact_climb_does_not_is_surveyed():
+    """37638 ft: above the exact climb's highest (37636 ft), below 100 Euler steps' (37640 ft)."""
+    assert references.euler_highest_reachable(960.0, 40.0, 100)[0] > 37638.0
+    solution = solve_climb(37638.0, 960.0, 40.0, nodes=100)
+    assert solution.converged and solution.h[-1] == 37638.0
+    assert solution.gamma[0] == pytest.approx(
+        references.euler_shooting(37638.0, 960.0, 40.0, 100)[0], abs=1e-9)

@@ -20,7 +20,7 @@ the sweep-Newton, which then converges in an iteration or two.
 import math
 
 from .schemes import RK8
-from .shooting import march_path, roots_in, survey
+from .shooting import local_folds, march_path, roots_in, survey
 
 SHALLOW, STEEP = 'shallow', 'steep'
 CLIMBS = (SHALLOW, STEEP)
@@ -66,10 +66,53 @@ def grid_survey(problem, nodes):
                   problem.x0, problem.horizon, nodes, problem.target)
 
 
+def grid_fold(problem, nodes, gamma0):
+    """Return (gamma(0) [rad], H [ft]) of the plan's grid's highest found uphill from gamma0.
+
+    The exact fold followed onto the plan's own scheme and grid (a fold moves
+    between grids by their error).
+    """
+    fold, highest, _ = local_folds(problem.scheme.code, problem.constants, gamma0, True,
+                                   problem.altitude, problem.speed, problem.x0, problem.horizon,
+                                   nodes)
+    return float(fold), float(highest)
+
+
 def unresolved(survey_fields):
     """Return the first gamma(0) interval [rad] a survey could not resolve, or None."""
     low = survey_fields['unresolved_low']
     return None if math.isnan(low) else (low, survey_fields['unresolved_high'])
+
+
+def negative_bound(problem, nodes, exact):
+    """Return (status, bound) of a climb the exact survey says is not there, or None.
+
+    ``status`` is 'unreachable' (the target above the exact climb's highest) or
+    'no_such_climb' (below it, without a root on the climb's side), the
+    resolved exact survey's verdict; ``bound`` (``grid_bound``'s) the plan's
+    grid's own highest where the exact fold leads on it
+    (``shooting.local_folds``: a few dozen marches, not a survey's hundreds).
+    None when the exact survey is not resolved or has the climb, or the grid's
+    fold disagrees with the verdict (then the grid's survey decides).
+    """
+    if (unresolved(exact) or math.isfinite(exact[problem.climb])
+            or not math.isfinite(exact['fold_gamma0'])):
+        return None
+    gamma0, highest = grid_fold(problem, nodes, exact['fold_gamma0'])
+    above = not problem.target <= exact['highest']
+    if not math.isfinite(highest) or above != (not problem.target <= highest):
+        return None
+    return ('unreachable' if above else 'no_such_climb'), (highest, gamma0, None)
+
+
+def grid_bound(problem, nodes):
+    """Survey the plan's grid; return (the survey, bound).
+
+    bound: (highest h(t_f) [ft], its gamma(0) [rad], the survey's unresolved
+    gamma(0) interval [rad] or None).
+    """
+    grid = grid_survey(problem, nodes)
+    return grid, (grid['highest'], grid['fold_gamma0'], unresolved(grid))
 
 
 def is_climb(gamma0, exact, climb):

@@ -157,8 +157,9 @@ class ClimbSolution:
         Whether Newton started from the caller's ``initial_guess``.
     highest_reachable : float or None
         The highest h(t_f) [ft] any gamma(0) reaches on the plan's grid, when
-        the solve surveyed it: always when it failed, and when Newton from the
-        ladder missed the climb (None otherwise). An ``accuracy`` plan's
+        the solve looked for it: always when it failed, and when Newton from
+        the ladder missed the climb (None otherwise); where the exact climb
+        has no such climb, the grid's highest found uphill from the exact fold. An ``accuracy`` plan's
         ``unreachable`` or ``no_such_climb`` gives the exact climb's (its
         survey's, ``rk8`` steps of at most 20 s), not a coarse grid's.
     quadratic_constant : float

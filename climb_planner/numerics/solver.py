@@ -39,7 +39,7 @@ class _Plan(NamedTuple):
     outcome: Outcome
     warm: bool
     coarse_iterations: int
-    bound: tuple                # the grid's survey (``_grid_bound``) or None
+    bound: tuple                # the grid's survey (``climbs.grid_bound``) or None
     companion: tuple            # (steps, u) of the converged coarser grid, or None
     error_estimate: float
     coarsest: tuple             # (steps, u) of the coarsest converged grid of the climb, or None
@@ -71,7 +71,7 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     Newton's (u, outcome) when it converged on that climb (``climbs.is_climb``
     against the exact survey ``exact``); otherwise the root asked for is found
     on the grid (near the exact one, or by a survey of the grid, which also
-    gives ``bound``, see ``_grid_bound``) and
+    gives ``bound``, see ``climbs.grid_bound``) and
     Newton starts again from its march (shooting). When that Newton cannot
     converge and the march's residual meets residual_tolerance, the march is
     the plan. ``outcome`` None: Newton did not run.
@@ -82,11 +82,15 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     bound = None
     root = climbs.grid_root(problem, nodes, exact, problem.climb)
     if root is None:
-        grid, bound = _grid_bound(problem, nodes)
-        root = grid[problem.climb]
-        status = (ClimbStatus.UNRESOLVED if bound[2] else
-                  ClimbStatus.UNREACHABLE if not problem.target <= grid['highest'] else
-                  ClimbStatus.NO_SUCH_CLIMB if not math.isfinite(root) else None)
+        negative = climbs.negative_bound(problem, nodes, exact)
+        if negative is not None:
+            status, bound = ClimbStatus(negative[0]), negative[1]
+        else:
+            grid, bound = climbs.grid_bound(problem, nodes)
+            root = grid[problem.climb]
+            status = (ClimbStatus.UNRESOLVED if bound[2] else
+                      ClimbStatus.UNREACHABLE if not problem.target <= grid['highest'] else
+                      ClimbStatus.NO_SUCH_CLIMB if not math.isfinite(root) else None)
         if status is not None:
             return u, Outcome(status, outcome.iterations if outcome else 0, math.inf, math.inf,
                               outcome.history if outcome else (), -1), bound
@@ -103,16 +107,6 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
             return shot, Outcome(ClimbStatus.CONVERGED, outcome.iterations, residual, update,
                                  (residual,), -1), bound
     return u, outcome, bound
-
-
-def _grid_bound(problem, nodes):
-    """Survey the plan's grid; return (the survey, bound).
-
-    bound: (highest h(t_f) [ft], its gamma(0) [rad], the survey's unresolved
-    gamma(0) interval [rad] or None).
-    """
-    grid = climbs.grid_survey(problem, nodes)
-    return grid, (grid['highest'], grid['fold_gamma0'], climbs.unresolved(grid))
 
 
 def _coarser(problem, u, nodes, exact, quadratic_constant):
@@ -138,7 +132,7 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
         solved = []
     if outcome.status is not ClimbStatus.CONVERGED:
         if bound is None:
-            _, bound = _grid_bound(problem, nodes)
+            _, bound = climbs.grid_bound(problem, nodes)
         return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None, None)
     companion = solved[-1] if solved else None
     # A warm start, a ladder that failed or a shot: solve the companion from the plan (on
