@@ -216,8 +216,10 @@ def test_unknown_scheme_is_refused():
 
 
 def test_a_negative_answer_follows_the_exact_fold_onto_its_grid(monkeypatch):
-    """The resolved exact survey has no such climb: its verdict stands, with the bound the
-    plan's grid's own highest where the exact fold leads on it; the grid is not surveyed."""
+    """The resolved exact survey has no such climb: its verdict stands, the grid not surveyed.
+
+    The bound is the plan's grid's own highest where the exact fold leads on it.
+    """
     from climb_planner.numerics import climbs
 
     def no_survey(*arguments):

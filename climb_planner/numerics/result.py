@@ -159,9 +159,10 @@ class ClimbSolution:
         The highest h(t_f) [ft] any gamma(0) reaches on the plan's grid, when
         the solve looked for it: always when it failed, and when Newton from
         the ladder missed the climb (None otherwise); where the exact climb
-        has no such climb, the grid's highest found uphill from the exact fold. An ``accuracy`` plan's
-        ``unreachable`` or ``no_such_climb`` gives the exact climb's (its
-        survey's, ``rk8`` steps of at most 20 s), not a coarse grid's.
+        has no such climb, the grid's highest found uphill from the exact
+        fold. An ``accuracy`` plan's ``unreachable`` or ``no_such_climb``
+        gives the exact climb's (its survey's, ``rk8`` steps of at most 20 s),
+        not a coarse grid's.
     quadratic_constant : float
         Newton's quadratic-convergence constant c, ``update_{k+1} <= c
         update_k^2``: the largest ratio this solve measured (``newton``; 0: none
