@@ -216,6 +216,34 @@ def test_an_accuracy_plans_negative_answer_gives_the_exact_highest():
         assert f'highest reachable ~ {round(exact["highest"])} ft' in solution.message
 
 
+@pytest.mark.parametrize('scheme, accuracy', [('euler', 0.0), ('rk8', 1e-8), ('rk4', 1e-9)])
+def test_no_negative_answer_at_a_fold_narrower_than_the_steps(scheme, accuracy):
+    """300 ft/s for 248 s from 14994 ft: a fold ~1e-15 rad wide, 71239 ft high.
+
+    The exact survey's 13 steps see 70028 ft, the Euler grid's survey finds no
+    root representable in doubles beside it. DOP853 from the doubles around
+    the fold's gamma(0) goes above the targets (its peak is that narrow), so
+    neither is unreachable nor without a climb: the answer must not say so.
+    """
+    v0, horizon, h0 = 301.4612704073661, 247.65936953635787, 14994.473473953636
+    fold = reachable_band(v0, horizon, initial_altitude=h0).gamma0
+    gamma0 = [fold]
+    for direction in (0.0, 2.0):
+        near = fold
+        for _ in range(6):
+            near = np.nextafter(near, direction)
+            gamma0.append(near)
+    top = max(references.exact_trajectory(g0, v0, horizon, h0)(np.array([horizon]))[0, 0]
+              for g0 in gamma0)
+    for target in (70500.0, 71000.0):
+        assert top > target
+        for climb in CLIMBS:
+            keywords = {'accuracy': accuracy} if accuracy else {}
+            solution = solve_climb(target, v0, horizon, initial_altitude=h0, climb=climb,
+                                   scheme=scheme, **keywords)
+            assert _status(solution) not in ('unreachable', 'no_such_climb'), solution.message
+
+
 def test_the_band_is_within_its_error():
     band = reachable_band(838.084, 283.074, initial_altitude=10728.8)
     assert not band_verdict(band.highest, band.error, landscape(838.084, 283.074, 10728.8))

@@ -193,6 +193,19 @@ def shortest_horizon(target_altitude: float, initial_speed: float, *,
     return Horizon(float(horizon[0]), float(gamma0[0]), limit)
 
 
+def surely_above(problem, accuracy):
+    """Tell whether the target is above the exact climb's highest, checked to ``accuracy``.
+
+    The exact survey's fixed steps can miss the top of a fold narrower than
+    they follow (1e-15 rad wide at 250 s from 300 ft/s: 1211 ft short); the
+    checked survey (``checked``) doubles its steps until the fold's height
+    settles, and says when it does not (error inf).
+    """
+    fields = checked_survey(problem.constants, *(np.array([value]) for value in (
+        problem.altitude, problem.speed, problem.x0, problem.horizon)), accuracy, lowest=False)
+    return bool(fields['met'][0]) and problem.target > fields['highest'][0] + fields['error'][0]
+
+
 def reachable_from(problem, exact):
     """Return the unreachable plan's note: the longer horizon [s] that reaches its target.
 

@@ -305,7 +305,13 @@ def _piece(count, state, i, down):
 @kernel(inline=True)
 def _read_off(scheme, h0, v0, x0, d, nodes, constants, target, count, g, hv, sv, rv, state,
               no_path, tangent, row):
-    """Fill ``row`` (SURVEY_FIELDS from 'fold_gamma0' to 'steep_high') from resolved samples."""
+    """Fill ``row`` (SURVEY_FIELDS from 'fold_gamma0' to 'steep_high') from resolved samples.
+
+    Returns the ends [rad] of a bracket of two valid samples across the
+    target in which no root could be found (a fold narrower than the
+    rounding of gamma(0): H jumps across the target between neighbouring
+    doubles), or nan, nan: the survey is not resolved there.
+    """
     best = worst = -1
     for j in range(count):
         if math.isfinite(hv[j]):
@@ -317,11 +323,12 @@ def _read_off(scheme, h0, v0, x0, d, nodes, constants, target, count, g, hv, sv,
         row[column] = math.nan
     if best < 0:
         row[1] = row[6] = -math.inf
-        return
+        return math.nan, math.nan
     row[0], row[1], row[2] = g[best], hv[best], rv[best]
     row[5], row[6], row[7] = g[worst], hv[worst], rv[worst]
     if not (math.isfinite(target) and hv[best] >= target):
-        return
+        return math.nan, math.nan
+    failed_low, failed_high = math.nan, math.nan
     for above in range(2):
         # The sign change of H - target nearest the fold on this side: interval i.
         i = -1
@@ -344,3 +351,6 @@ def _read_off(scheme, h0, v0, x0, d, nodes, constants, target, count, g, hv, sv,
         if math.isfinite(root):
             row[8 + 2 * above] = g[_piece(count, state, i, True)]
             row[9 + 2 * above] = g[_piece(count, state, i, False)]
+        elif math.isfinite(hv[i]) and math.isfinite(hv[i + 1]) and math.isnan(failed_low):
+            failed_low, failed_high = g[i], g[i + 1]
+    return failed_low, failed_high

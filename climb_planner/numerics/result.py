@@ -44,7 +44,8 @@ MESSAGES = {
                                 'fall below the target on that side of the highest reachable '
                                 '~ {bound:.10g} ft (gamma(0) = {gamma0:.4f} rad)'),
     ClimbStatus.UNRESOLVED: ('h(t_f) over gamma(0) is not resolved in [{low:.10g}, {high:.10g}] '
-                             'rad within {budget} marches: whether and where the {climb} climb '
+                             'rad within {budget} marches (or a fold there is narrower than the '
+                             'rounding of gamma(0)): whether and where the {climb} climb '
                              'reaches {target:.10g} ft in {horizon:g} s is not known; try a '
                              'slightly different horizon or initial speed'),
 }
@@ -62,6 +63,15 @@ UNCERTIFIED = ('the {climb} climb to {target:.10g} ft in {horizon:g} s starts wi
                'rad of a fold or another root, and its gamma(0) moves {low:.2g} rad between the '
                'grids of this plan ({nodes} steps): neither which climb it is nor its error is '
                'certain; try scheme rk8 with accuracy')
+
+
+#: The unresolved message of an unreachable verdict whose fold's height does not settle as the
+#: steps of the exact climb are doubled (``reach.surely_above``).
+UNSETTLED_FOLD = ('the highest h(t_f) of the exact climb, at gamma(0) ~ {low:.10g} rad, is not '
+                  'known to lie below {target:.10g} ft: its height does not settle as the steps '
+                  'are doubled (a fold narrower than they follow), or the target is within its '
+                  'error; whether the {climb} climb reaches it in {horizon:g} s is not known; '
+                  'try a slightly different horizon or initial speed')
 
 
 #: The unresolved message of a negative verdict beyond the horizon whose surveys are held resolved.

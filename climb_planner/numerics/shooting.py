@@ -92,8 +92,10 @@ def _run(mode, scheme, inputs, constants, budget, path, out):
         count, _tolerance, marches, low, high = _resolve(
             scheme, h0, v0, x0, d, nodes, constants, budget, no_path, tangent, g, hv, sv, rv,
             state)
-        _read_off(scheme, h0, v0, x0, d, nodes, constants, target, count, g, hv, sv, rv, state,
-                  no_path, tangent, out[p])
+        failed_low, failed_high = _read_off(scheme, h0, v0, x0, d, nodes, constants, target,
+                                            count, g, hv, sv, rv, state, no_path, tangent, out[p])
+        if math.isnan(low):                 # resolved, but a root not representable
+            low, high = failed_low, failed_high
         out[p, 12], out[p, 13], out[p, 14] = low, high, marches
 
 
@@ -154,8 +156,9 @@ def survey(scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan):
         the highest altitude); the shallow and steep roots of H = ``target``
         [rad] (nan: none, or no target) and their monotone pieces [rad]; the
         lowest H's gamma(0), H and rate; the first interval [rad] the survey
-        could not resolve within MARCH_BUDGET marches (nan: none) and the
-        marches made. Floats for one climb given as scalars.
+        could not resolve within MARCH_BUDGET marches, or else a bracket of
+        the target with no root representable in doubles (nan: none), and
+        the marches made. Floats for one climb given as scalars.
     """
     out, shape = _call(SURVEY, scheme, constants, h0, v0, x0, horizon, nodes, target)
     if not shape:

@@ -25,10 +25,10 @@ from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
 from .model import AircraftParameters, checked_aircraft
 from .newton import Outcome, run_newton
 from .passes import relative_residual
-from .reach import reachable_from
+from .reach import DEFAULT_ACCURACY, reachable_from, surely_above
 from .result import (BEYOND_RESOLVED, beyond_resolved_note, ClimbSolution, ClimbStatus, MESSAGES,
-                     newton_steps, NO_VALID_CLIMB, sample_times, UNCERTIFIED, UNSOLVED_GRIDS,
-                     whole_feet)
+                     newton_steps, NO_VALID_CLIMB, sample_times, UNCERTIFIED, UNSETTLED_FOLD,
+                     UNSOLVED_GRIDS, whole_feet)
 from .schemes import SCHEMES
 
 
@@ -350,6 +350,11 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
     elif status in _NOT_FINAL and accuracy and _contradicted(plan, exact, problem):
         status, gap = ClimbStatus.UNRESOLVED, (exact[problem.climb],) * 2
         status_message = UNSOLVED_GRIDS
+    elif (status is ClimbStatus.UNREACHABLE and problem.horizon <= resolve.RESOLVED_HORIZON
+          and math.isfinite(exact['fold_gamma0'])
+          and not surely_above(problem, accuracy or DEFAULT_ACCURACY)):
+        status, status_message = ClimbStatus.UNRESOLVED, UNSETTLED_FOLD
+        gap = (exact['fold_gamma0'],) * 2
     elif (status in (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB)
           and problem.horizon > resolve.RESOLVED_HORIZON):
         status_message = BEYOND_RESOLVED.format(verdict=status.value, horizon=problem.horizon,
