@@ -27,6 +27,9 @@ import re
 
 import climb_planner
 from climb_planner import envelope, reachable_band, solve_climb
+from climb_planner.numerics import shooting
+from climb_planner.numerics.model import PAPER_AIRCRAFT
+from climb_planner.numerics.schemes import RK8
 import numpy as np
 import pytest
 import references
@@ -204,6 +207,27 @@ def test_rk4_meets_its_accuracy_on_few_steps():
 def test_a_pilot_grid_verdict_is_not_final():
     assert not check_plans(38475.79000983738, 409.43191164754904, 180.80133201166953,
                            17534.03319618523, modes=[('rk8', 1e-8)], climbs=('shallow',))
+
+
+def test_a_pilot_grids_unresolved_survey_is_not_the_answer():
+    """321 ft/s for 286 s: the rk8 pilot's survey (4 steps of 72 s) is not resolved near 0.566 rad.
+
+    The exact climb is smooth there (DOP853 across the interval: H monotone);
+    an accuracy plan doubles such a grid, and its answer, whatever it is, does
+    not rest on that interval.
+    """
+    v0, horizon, h0, target = 320.84445350002073, 286.1541663694825, 11096.746516866784, 85789.8
+    pilot = shooting.survey(RK8, PAPER_AIRCRAFT.kernel_constants(), h0, v0, 0.0, horizon, 4)
+    low, high = pilot['unresolved_low'], pilot['unresolved_high']
+    assert low < high < 0.6
+    altitudes = [references.exact_trajectory(g0, v0, horizon, h0)(np.array([horizon]))[0, 0]
+                 for g0 in np.linspace(low - 1e-6, high + 1e-6, 9)]
+    assert np.all(np.diff(altitudes) > 0.0)
+    for climb in CLIMBS:
+        solution = solve_climb(target, v0, horizon, initial_altitude=h0, climb=climb,
+                               scheme='rk8', accuracy=1e-8)
+        named = re.search(r'not resolved in \[([-\d.]+), ([-\d.]+)\]', solution.message)
+        assert not (named and float(named.group(1)) < 1.0), solution.message
 
 
 def test_an_accuracy_plans_negative_answer_gives_the_exact_highest():

@@ -193,17 +193,21 @@ def shortest_horizon(target_altitude: float, initial_speed: float, *,
     return Horizon(float(horizon[0]), float(gamma0[0]), limit)
 
 
-def surely_above(problem, accuracy):
-    """Tell whether the target is above the exact climb's highest, checked to ``accuracy``.
+def checked_highest(problem, accuracy, exact):
+    """Return (highest [ft], its gamma(0) [rad], error [ft]) of the exact climb, checked.
 
     The exact survey's fixed steps can miss the top of a fold narrower than
     they follow (1e-15 rad wide at 250 s from 300 ft/s: 1211 ft short); the
     checked survey (``checked``) doubles its steps until the fold's height
-    settles, and says when it does not (error inf).
+    settles to ``accuracy``, and says when it does not (error inf): an
+    unreachable verdict stands only when the target is above highest + error.
+    ``exact``, the plan's exact survey, is its first grid's.
     """
     fields = checked_survey(problem.constants, *(np.array([value]) for value in (
-        problem.altitude, problem.speed, problem.x0, problem.horizon)), accuracy, lowest=False)
-    return bool(fields['met'][0]) and problem.target > fields['highest'][0] + fields['error'][0]
+        problem.altitude, problem.speed, problem.x0, problem.horizon)), accuracy, lowest=False,
+        first=exact)
+    error = float(fields['error'][0]) if fields['met'][0] else math.inf
+    return float(fields['highest'][0]), float(fields['fold_gamma0'][0]), error
 
 
 def reachable_from(problem, exact):

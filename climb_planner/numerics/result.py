@@ -66,7 +66,7 @@ UNCERTIFIED = ('the {climb} climb to {target:.10g} ft in {horizon:g} s starts wi
 
 
 #: The unresolved message of an unreachable verdict whose fold's height does not settle as the
-#: steps of the exact climb are doubled (``reach.surely_above``).
+#: steps of the exact climb are doubled (``reach.checked_highest``).
 UNSETTLED_FOLD = ('the highest h(t_f) of the exact climb, at gamma(0) ~ {low:.10g} rad, is not '
                   'known to lie below {target:.10g} ft: its height does not settle as the steps '
                   'are doubled (a fold narrower than they follow), or the target is within its '
@@ -172,7 +172,8 @@ class ClimbSolution:
         has no such climb, the grid's highest found uphill from the exact
         fold. An ``accuracy`` plan's ``unreachable`` or ``no_such_climb``
         gives the exact climb's (its survey's, ``rk8`` steps of at most 20 s),
-        not a coarse grid's.
+        not a coarse grid's. An ``unresolved`` answer's is the highest seen:
+        H may rise higher where the survey did not resolve it.
     quadratic_constant : float
         Newton's quadratic-convergence constant c, ``update_{k+1} <= c
         update_k^2``: the largest ratio this solve measured (``newton``; 0: none

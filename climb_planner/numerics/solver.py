@@ -25,11 +25,11 @@ from .inputs import check_input, DEFAULTS, MAX_NODES, Problem
 from .model import AircraftParameters, checked_aircraft
 from .newton import Outcome, run_newton
 from .passes import relative_residual
-from .reach import DEFAULT_ACCURACY, reachable_from, surely_above
-from .result import (BEYOND_RESOLVED, beyond_resolved_note, ClimbSolution, ClimbStatus, MESSAGES,
-                     newton_steps, NO_VALID_CLIMB, sample_times, UNCERTIFIED, UNSETTLED_FOLD,
-                     UNSOLVED_GRIDS, whole_feet)
+from .reach import reachable_from
+from .result import beyond_resolved_note, ClimbSolution, ClimbStatus, newton_steps, sample_times, \
+    whole_feet
 from .schemes import SCHEMES
+from .verdict import answer, ESTIMATE_MARGIN, meets, too_coarse
 
 
 class _Plan(NamedTuple):
@@ -162,25 +162,6 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
 
 #: Most doublings of a grid whose failure the exact survey contradicts (``accuracy`` mode).
 CONTRADICTED_DOUBLINGS = 6
-#: An estimate (not a bound) meets an accuracy with this factor to spare.
-ESTIMATE_MARGIN = 1.25
-#: Verdicts of a grid that ``accuracy`` mode checks against the exact survey.
-_NOT_FINAL = (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB, ClimbStatus.MAX_ITERATIONS,
-              ClimbStatus.STALLED, ClimbStatus.DIVERGED, ClimbStatus.SINGULAR)
-
-
-def _meets(plan, accuracy, scheme):
-    """Tell whether the plan's error measure meets ``accuracy``.
-
-    A bound as it is; an estimate, which can fall short of the true error,
-    with ESTIMATE_MARGIN to spare.
-    """
-    return plan.error_estimate * (1.0 if scheme.bound else ESTIMATE_MARGIN) <= accuracy
-
-
-def _contradicted(plan, exact, problem):
-    """Tell whether the exact survey has the climb a grid's failed plan did not find."""
-    return math.isfinite(exact[problem.climb]) and not (plan.bound and plan.bound[2])
 
 
 def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exact):
@@ -195,7 +176,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
     plan = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact)
     before = rounds = doublings = 0
     while rounds < accuracy_module.ACCURACY_ROUNDS:
-        if plan.outcome.status in _NOT_FINAL and _contradicted(plan, exact, problem):
+        if too_coarse(plan, exact, problem):
             # A grid too coarse for the climb: its verdict is not the exact climb's.
             doublings += 1
             if doublings > CONTRADICTED_DOUBLINGS or 2 * nodes > MAX_NODES:
@@ -205,7 +186,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
             plan = _plan(problem, nodes, None, [], quadratic_constant, exact)
             continue
         if plan.outcome.status is not ClimbStatus.CONVERGED or (
-                _meets(plan, accuracy, problem.scheme) and not plan.uncertified):
+                meets(plan, accuracy, problem.scheme) and not plan.uncertified):
             break
         rounds += 1
         # Without a companion or an estimate (a grid too coarse for the climb, rk8's bound
@@ -330,38 +311,10 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
                                          exact)
     else:
         plan, before = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact), 0
-    u, (status, iterations, residual, update, history, step, _), bound = (
-        plan.u, plan.outcome, plan.bound)
-    if accuracy and status in (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB):
-        # Accuracy mode speaks of the exact climb: its survey's highest, not a coarse grid's.
-        bound = (exact['highest'], exact['fold_gamma0'], bound[2] if bound else None)
+    u, (_, iterations, residual, update, history, step, _) = plan.u, plan.outcome
+    status, status_message, gap, bound = answer(problem, plan, exact, accuracy)
     turns = climbs.wrapped(u[1, 0]) - u[1, 0]
     gamma = u[1] + turns if turns else u[1]
-    if status is ClimbStatus.CONVERGED and accuracy and not _meets(plan, accuracy, problem.scheme):
-        status = ClimbStatus.INACCURATE
-    gap = climbs.unresolved(exact) or (bound[2] if bound else None)
-    status_message = MESSAGES[status]
-    if gap:
-        status = ClimbStatus.UNRESOLVED
-        status_message = MESSAGES[status]
-    elif status in (ClimbStatus.CONVERGED, ClimbStatus.INACCURATE) and plan.uncertified:
-        status, status_message = ClimbStatus.UNRESOLVED, UNCERTIFIED
-        gap = plan.uncertified
-    elif status in _NOT_FINAL and accuracy and _contradicted(plan, exact, problem):
-        status, gap = ClimbStatus.UNRESOLVED, (exact[problem.climb],) * 2
-        status_message = UNSOLVED_GRIDS
-    elif (status is ClimbStatus.UNREACHABLE and problem.horizon <= resolve.RESOLVED_HORIZON
-          and math.isfinite(exact['fold_gamma0'])
-          and not surely_above(problem, accuracy or DEFAULT_ACCURACY)):
-        status, status_message = ClimbStatus.UNRESOLVED, UNSETTLED_FOLD
-        gap = (exact['fold_gamma0'],) * 2
-    elif (status in (ClimbStatus.UNREACHABLE, ClimbStatus.NO_SUCH_CLIMB)
-          and problem.horizon > resolve.RESOLVED_HORIZON):
-        status_message = BEYOND_RESOLVED.format(verdict=status.value, horizon=problem.horizon,
-                                                resolved=resolve.RESOLVED_HORIZON)
-        status = ClimbStatus.UNRESOLVED
-    elif status is ClimbStatus.UNREACHABLE and not math.isfinite(bound[0]):
-        status_message = MESSAGES[ClimbStatus.UNREACHABLE].split(';')[0] + NO_VALID_CLIMB
     message = status_message.format(
         newton_steps=newton_steps(iterations), iterations=iterations, step=step,
         update=update, residual=residual,
