@@ -18,8 +18,14 @@ from .rules import positive, real
 
 #: Default relative accuracy of the band, the shortest horizon and envelopes.
 DEFAULT_ACCURACY = 1e-6
-#: Most doublings of each survey behind an unreachable plan's note (``reachable_from``).
+#: Most doublings of each survey behind an unreachable plan's note (``reachable_from``),
+#: and the relative width [s / s] its bracket of horizons closes to: the note prints six
+#: digits, rounded up.
 NOTE_DOUBLINGS = 3
+NOTE_TOLERANCE = 1e-7
+#: An unreachable verdict's fold is checked to this share of the target's margin above
+#: it, relative to the scale (``checked_highest``), or the plan's accuracy if finer.
+MARGIN_SHARE = 0.25
 #: The longest horizon [s] a band, an envelope or a shortest-horizon search takes
 #: (its surveys' steps grow with it).
 MAX_HORIZON = 3600.0
@@ -199,13 +205,19 @@ def checked_highest(problem, accuracy, exact):
     The exact survey's fixed steps can miss the top of a fold narrower than
     they follow (1e-15 rad wide at 250 s from 300 ft/s: 1211 ft short); the
     checked survey (``checked``) doubles its steps until the fold's height
-    settles to ``accuracy``, and says when it does not (error inf): an
-    unreachable verdict stands only when the target is above highest + error.
-    ``exact``, the plan's exact survey, is its first grid's.
+    settles, and says when it does not (error inf): an unreachable verdict
+    stands only when the target is above highest + error. It settles to
+    ``accuracy`` or, when coarser, to MARGIN_SHARE of the target's margin
+    above the exact survey's highest: the verdict needs no more (a target
+    20,000 ft above a fold that takes 800 steps to settle to 1e-8 is
+    unreachable on 52). ``exact``, the plan's exact survey, is its first
+    grid's.
     """
+    scale = 1.0 + max(abs(problem.altitude), abs(exact['highest']))
+    margin = (problem.target - exact['highest']) / scale
     fields = checked_survey(problem.constants, *(np.array([value]) for value in (
-        problem.altitude, problem.speed, problem.x0, problem.horizon)), accuracy, lowest=False,
-        first=exact)
+        problem.altitude, problem.speed, problem.x0, problem.horizon)),
+        min(max(accuracy, MARGIN_SHARE * margin), 0.5), lowest=False, first=exact)
     error = float(fields['error'][0]) if fields['met'][0] else math.inf
     return float(fields['highest'][0]), float(fields['fold_gamma0'][0]), error
 
@@ -216,8 +228,8 @@ def reachable_from(problem, exact):
     Newton's method on t_f from the plan's own horizon, whose exact survey
     ``exact`` gives the highest (for a descent: the lowest) altitude and its
     rate dH/dt_f, safeguarded by the bracket it builds; each step is one
-    checked survey of at most NOTE_DOUBLINGS doublings, so the note costs a
-    few surveys. It looks up to RESOLVED_HORIZON s (``resolve``) and says so
+    checked survey of at most NOTE_DOUBLINGS doublings, to NOTE_TOLERANCE,
+    so the note costs a few surveys. It looks up to RESOLVED_HORIZON s (``resolve``) and says so
     when that is not enough, or when a horizon on the way is not known to
     DEFAULT_ACCURACY. The horizon is printed rounded up (a horizon rounded
     down can fall short of the target).
@@ -237,7 +249,7 @@ def reachable_from(problem, exact):
             high = t
         else:
             low = t
-        if high - low <= HORIZON_TOLERANCE * (1.0 + high):
+        if high - low <= NOTE_TOLERANCE * (1.0 + high):
             break
         following = t + (problem.target - value) / rate
         if not (following > low and (math.isnan(high) or following < high)):
