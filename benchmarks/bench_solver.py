@@ -37,7 +37,9 @@ import references  # noqa: E402, I100  (the test suite's independent references)
 
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
 HARD = [(37630.0, 960.0, 40.0, 0.0), (10000.0, 500.0, 120.0, 0.0), (0.0, 900.0, 60.0, 30000.0),
-        (40000.0, 960.0, 40.0, 0.0), (35000.0, 500.0, 40.0, 0.0)]
+        (40000.0, 960.0, 40.0, 0.0), (35000.0, 500.0, 40.0, 0.0),
+        # Slow flight, long horizons: folds 1e-13 to 1e-15 rad wide.
+        (73250.0, 356.263, 237.791, 1836.1), (92385.7, 303.2015, 254.0978, 12272.1)]
 COLD_START = ('import time; t = time.perf_counter(); from climb_planner import precompile; '
               'precompile.precompile(); print(time.perf_counter() - t)')
 

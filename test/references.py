@@ -786,3 +786,46 @@ def exact_trajectory(gamma0, v0, horizon, h0=0.0, x0=0.0, rtol=1e-13):
                               [h0, gamma0, v0, x0], method='DOP853', rtol=rtol,
                               atol=rtol * np.array([1e3, 1.0, 1e2, 1e3]), dense_output=True)
     return sol.sol
+
+
+def extended_final_altitudes(gamma0, v0, horizon, h0, steps):
+    """Return h(t_f) [ft] of the climbs from the array gamma0, in 80-bit long doubles.
+
+    Classical RK4 on ``steps`` equal steps of ``paper_rhs``, every operation in
+    ``np.longdouble`` (64-bit mantissas): gamma(0) resolved to ~1e-19 rad, finer than
+    a double's ulp (2e-16 rad near 1.37), so a fold narrower than that is seen.
+    -inf where V stops being positive.
+    """
+    d = np.longdouble(horizon) / steps
+    h = np.full(gamma0.shape, np.longdouble(h0))
+    gamma = np.asarray(gamma0, dtype=np.longdouble)
+    v = np.full(gamma0.shape, np.longdouble(v0))
+    for _ in range(steps):
+        k1 = paper_rhs(h, gamma, v)
+        k2 = paper_rhs(h + d / 2 * k1[0], gamma + d / 2 * k1[1], v + d / 2 * k1[2])
+        k3 = paper_rhs(h + d / 2 * k2[0], gamma + d / 2 * k2[1], v + d / 2 * k2[2])
+        k4 = paper_rhs(h + d * k3[0], gamma + d * k3[1], v + d * k3[2])
+        h, gamma, v = (w + d / 6 * (a + 2 * b + 2 * c + e) for w, a, b, c, e in
+                       zip((h, gamma, v), k1, k2, k3, k4))
+        v = np.where(v > 0, v, np.nan)
+    return np.where(np.isfinite(h), h, -np.inf)
+
+
+def extended_highest(v0, horizon, h0, gamma0, steps, width=1e-6, points=41):
+    """Return the highest h(t_f) [ft] near gamma0 [rad], zooming in long doubles.
+
+    ``extended_final_altitudes`` on ``points`` gamma(0) across ``width`` rad
+    around the best so far, the window shrinking tenfold a round down to 1e-18
+    rad: a fold 1e-15 rad wide is resolved. Run it at two ``steps`` to see its
+    own error.
+    """
+    centre, best = np.longdouble(gamma0), -np.inf
+    window = np.longdouble(width)
+    while window > 1e-18:
+        grid = centre + window * np.linspace(-0.5, 0.5, points, dtype=np.longdouble)
+        values = extended_final_altitudes(grid, v0, horizon, h0, steps)
+        k = int(np.argmax(values))
+        if values[k] >= best:
+            centre, best = grid[k], values[k]
+        window /= 10
+    return float(best)

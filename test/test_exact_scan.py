@@ -268,6 +268,29 @@ def test_no_negative_answer_at_a_fold_narrower_than_the_steps(scheme, accuracy):
             assert _status(solution) not in ('unreachable', 'no_such_climb'), solution.message
 
 
+@pytest.mark.slow
+def test_an_unreachable_verdict_needs_the_fold_only_to_its_margin():
+    """303 ft/s for 254 s from 12272 ft: a fold whose height does not settle to 1e-8.
+
+    Its highest, marched in long doubles (``references.extended_highest``, two
+    step counts agreeing), is ~69946 ft (DOP853 from doubles sees 57752 ft).
+    A target 22,000 ft above it is unreachable, checked only as far as that
+    margin needs; one below it is never unreachable.
+    """
+    v0, horizon, h0 = 303.201533189986, 254.09778559555446, 12272.134326455242
+    fold = landscape(v0, horizon, h0)['fold']
+    top = [references.extended_highest(v0, horizon, h0, fold, steps) for steps in (2000, 4000)]
+    assert abs(top[0] - top[1]) < 1.0
+    for scheme, accuracy in (('rk8', 1e-8), ('euler', 0.0)):
+        keywords = {'accuracy': accuracy} if accuracy else {}
+        far = solve_climb(max(top) + 22000.0, v0, horizon, initial_altitude=h0, scheme=scheme,
+                          **keywords)
+        assert _status(far) == 'unreachable', far.message
+        below = solve_climb(min(top) - 500.0, v0, horizon, initial_altitude=h0, scheme=scheme,
+                            **keywords)
+        assert _status(below) != 'unreachable', below.message
+
+
 def test_the_band_is_within_its_error():
     band = reachable_band(838.084, 283.074, initial_altitude=10728.8)
     assert not band_verdict(band.highest, band.error, landscape(838.084, 283.074, 10728.8))

@@ -209,8 +209,8 @@ def checked_highest(problem, accuracy, exact):
     stands only when the target is above highest + error. It settles to
     ``accuracy`` or, when coarser, to MARGIN_SHARE of the target's margin
     above the exact survey's highest: the verdict needs no more (a target
-    20,000 ft above a fold that takes 800 steps to settle to 1e-8 is
-    unreachable on 52). ``exact``, the plan's exact survey, is its first
+    22,000 ft above a fold that does not settle to 1e-8 in 832 steps is
+    unreachable on 104). ``exact``, the plan's exact survey, is its first
     grid's.
     """
     scale = 1.0 + max(abs(problem.altitude), abs(exact['highest']))
