@@ -170,8 +170,8 @@ class ClimbSolution:
         the solve looked for it: always when it failed, and when Newton from
         the ladder missed the climb (None otherwise); where the exact climb
         has no such climb, the grid's highest found uphill from the exact
-        fold. An ``accuracy`` plan's ``unreachable`` or ``no_such_climb``
-        gives the exact climb's (its survey's, ``rk8`` steps of at most 20 s),
+        fold. An ``accuracy`` plan's ``unreachable``, ``no_such_climb`` or
+        unresolved survey gives the exact climb's (its survey's, ``rk8`` steps of at most 20 s),
         not a coarse grid's. An ``unresolved`` answer's is the highest seen:
         H may rise higher where the survey did not resolve it.
     quadratic_constant : float

@@ -57,10 +57,12 @@ def answer(problem, plan, exact, accuracy):
     unresolved message names, else None; ``bound``: (highest [ft], its
     gamma(0) [rad], unresolved interval or None) or None. An ``accuracy``
     plan's negative answer gives the exact climb's highest, not a coarse
-    grid's: checked to its accuracy where the verdict is unreachable.
+    grid's (checked to its accuracy where the verdict is unreachable), and
+    so does one whose grid's survey is not resolved (the exact survey's
+    highest seen).
     """
     status, bound = plan.outcome.status, plan.bound
-    if accuracy and status in _NEGATIVE:
+    if accuracy and (status in _NEGATIVE or status is ClimbStatus.UNRESOLVED):
         bound = (exact['highest'], exact['fold_gamma0'], bound[2] if bound else None)
     if status is ClimbStatus.CONVERGED and accuracy and not meets(plan, accuracy, problem.scheme):
         status = ClimbStatus.INACCURATE
