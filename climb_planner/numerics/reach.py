@@ -21,11 +21,11 @@ DEFAULT_ACCURACY = 1e-6
 #: Most doublings of each survey behind an unreachable plan's note (``reachable_from``),
 #: and the relative width [s / s] its bracket of horizons closes to: the note prints six
 #: digits, rounded up.
-NOTE_DOUBLINGS = 3
+NOTE_DOUBLINGS = 1
 NOTE_TOLERANCE = 1e-7
-#: An unreachable verdict's fold is checked to this share of the target's margin above
-#: it, relative to the scale (``checked_highest``), or the plan's accuracy if finer.
-MARGIN_SHARE = 0.25
+#: Most doublings of the check behind an unreachable verdict (``checked_highest``): a fold
+#: that has not settled by then is as good as one that never does.
+VERDICT_DOUBLINGS = 4
 #: The longest horizon [s] a band, an envelope or a shortest-horizon search takes
 #: (its surveys' steps grow with it).
 MAX_HORIZON = 3600.0
@@ -204,20 +204,18 @@ def checked_highest(problem, accuracy, exact):
 
     The exact survey's fixed steps can miss the top of a fold narrower than
     they follow (1e-15 rad wide at 250 s from 300 ft/s: 1211 ft short); the
-    checked survey (``checked``) doubles its steps until the fold's height
-    settles, and says when it does not (error inf): an unreachable verdict
-    stands only when the target is above highest + error. It settles to
-    ``accuracy`` or, when coarser, to MARGIN_SHARE of the target's margin
-    above the exact survey's highest: the verdict needs no more (a target
-    22,000 ft above a fold that does not settle to 1e-8 in 832 steps is
-    unreachable on 104). ``exact``, the plan's exact survey, is its first
-    grid's.
+    checked survey (``checked``) doubles its steps, at most VERDICT_DOUBLINGS
+    times, until the fold's height settles to ``accuracy``, and says when it
+    does not (error inf): an unreachable verdict stands only when the target
+    is above highest + error. Settling to the plan's accuracy, not merely to
+    the target's margin, is what tells a fold narrower than a double's ulp
+    (its height jumps by hundreds of feet between grids, and can lie
+    thousands of feet above every grid's) from one the doubles resolve.
+    ``exact``, the plan's exact survey, is its first grid's.
     """
-    scale = 1.0 + max(abs(problem.altitude), abs(exact['highest']))
-    margin = (problem.target - exact['highest']) / scale
     fields = checked_survey(problem.constants, *(np.array([value]) for value in (
-        problem.altitude, problem.speed, problem.x0, problem.horizon)),
-        min(max(accuracy, MARGIN_SHARE * margin), 0.5), lowest=False, first=exact)
+        problem.altitude, problem.speed, problem.x0, problem.horizon)), accuracy, lowest=False,
+        doublings=VERDICT_DOUBLINGS, first=exact)
     error = float(fields['error'][0]) if fields['met'][0] else math.inf
     return float(fields['highest'][0]), float(fields['fold_gamma0'][0]), error
 
