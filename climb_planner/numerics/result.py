@@ -41,8 +41,8 @@ MESSAGES = {
                              '{error_estimate:.3g} does not meet accuracy {accuracy:g}{spare}'),
     ClimbStatus.NO_SUCH_CLIMB: ('no {climb} climb reaches {target:.10g} ft in {horizon:g} s from '
                                 '{speed:g} ft/s with gamma(0) in [-pi/2, pi/2]: h(t_f) does not '
-                                'fall below the target on that side of the highest reachable '
-                                '~ {bound:.10g} ft (gamma(0) = {gamma0:.4f} rad)'),
+                                'fall below the target on that side of the fold (gamma(0) = '
+                                '{gamma0:.4f} rad, highest seen ~ {bound:.10g} ft)'),
     ClimbStatus.UNRESOLVED: ('h(t_f) over gamma(0) is not resolved in [{low:.10g}, {high:.10g}] '
                              'rad within {budget} marches (or a fold there is narrower than the '
                              'rounding of gamma(0)): whether and where the {climb} climb '
