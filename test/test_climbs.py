@@ -55,7 +55,7 @@ def check_no_such_climb(solution, exact, climb):
     assert not solution.converged and f'no {climb} climb reaches' in solution.message
     highest = exact['highest']
     assert abs(solution.highest_reachable - highest) <= 1e-4 * (1.0 + abs(highest)), exact
-    fold = float(re.search(r'\(gamma\(0\) = ([-\d.]+) rad\)', solution.message)[1])
+    fold = float(re.search(r'\(gamma\(0\) = ([-\d.]+) rad', solution.message)[1])
     assert abs(fold - exact['fold']) <= 2e-4, (solution.message, exact)     # printed to 1e-4
 
 
