@@ -227,8 +227,8 @@ def reachable_from(problem, exact):
     ``exact`` gives the highest (for a descent: the lowest) altitude and its
     rate dH/dt_f, safeguarded by the bracket it builds; each step is one
     checked survey of at most NOTE_DOUBLINGS doublings, to NOTE_TOLERANCE,
-    so the note costs a few surveys. It looks up to RESOLVED_HORIZON s (``resolve``) and says so
-    when that is not enough, or when a horizon on the way is not known to
+    so the note costs a few surveys. It looks up to RESOLVED_HORIZON s
+    (``resolve``) and says so when that is not enough, or when a horizon on the way is not known to
     DEFAULT_ACCURACY. The horizon is printed rounded up (a horizon rounded
     down can fall short of the target).
     """
