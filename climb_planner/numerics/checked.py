@@ -50,8 +50,11 @@ def checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest, doublings=M
     result.update({'error': np.full(count, math.nan), 'met': np.zeros(count, bool)})
     checks = [('highest', 'fold_gamma0', 'highest_rate')] + (
         [('lowest', 'lowest_gamma0', 'lowest_rate')] if lowest else [])
-    # The fold on the coarse grid of each doubling (the first survey's, then found again).
+    # Each grid's own fold, found once: a doubling's 2N- and 4N-step grids are the next one's
+    # N and 2N. ``coarse`` holds the N grid's height (the first survey's, then the 2N one's
+    # of the doubling before), ``middle`` the 2N grid's.
     coarse = {value: result[value].copy() for value, _, _ in checks}
+    middle = {value: np.full(count, math.nan) for value, _, _ in checks}
     resolved = np.isnan(result['unresolved_low']) & (horizon <= RESOLVED_HORIZON)
     pending = np.flatnonzero(resolved)
     result['error'][~resolved] = math.inf
@@ -64,17 +67,22 @@ def checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest, doublings=M
         ok, bound = np.ones(pending.shape[0], bool), np.zeros(pending.shape[0])
         largest = np.zeros(pending.shape[0])
         for value, where, rate in checks:
-            if doubling:
-                coarse[value][pending] = local_folds(RK8, constants, result[where][pending],
-                                                     value == 'highest', *at, nodes[pending])[1]
-            # Each finer grid's own fold, found again from the coarse one's: at a narrow fold
+            # Each finer grid's own fold, found again from the coarser one's: at a narrow fold
             # the fold moves between grids, and H at a fixed gamma(0) would drop with it.
-            (_, middle, _), (fine_gamma0, fine, fine_rate) = (
-                local_folds(RK8, constants, result[where][pending], value == 'highest', *at,
-                            factor * nodes[pending]) for factor in (2, 4))
+            if doubling:
+                coarse[value][pending] = middle[value][pending]
+                middle[value][pending] = result[value][pending]
+            else:
+                middle[value][pending] = local_folds(RK8, constants, result[where][pending],
+                                                     value == 'highest', *at,
+                                                     2 * nodes[pending])[1]
+            fine_gamma0, fine, fine_rate = local_folds(RK8, constants, result[where][pending],
+                                                       value == 'highest', *at,
+                                                       4 * nodes[pending])
+            known = middle[value][pending]
             scale = 1.0 + np.maximum(np.abs(h0[pending]), np.abs(fine))
             with np.errstate(invalid='ignore'):         # -inf - -inf: no climb at all
-                first, second = np.abs(coarse[value][pending] - middle), np.abs(middle - fine)
+                first, second = np.abs(coarse[value][pending] - known), np.abs(known - fine)
             ok &= ((first <= accuracy * scale) & (second <= 0.5 * first + ROUNDING * scale)
                    | (first <= ROUNDING * scale)) & np.isfinite(fine)
             result[value][pending], result[where][pending] = fine, fine_gamma0

@@ -113,23 +113,29 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
           high=math.nan, rising=False, gamma0=math.nan, path=None):
     """Broadcast the arguments into ``_run``'s inputs and run it; return (out, shape).
 
-    One climb (a plan's) goes straight in; a large survey is split across the
-    cores (the result does not depend on it).
+    One climb (scalars, or arrays of one element) goes in as one row without
+    numpy's broadcasting, which costs more than the marches of a short climb;
+    a large survey is split across the cores (the result does not depend on
+    it).
     """
-    given = (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)
+    given = [a if isinstance(a, (float, int)) else np.asarray(a, float)
+             for a in (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)]
     path = _NO_PATH if path is None else path
     budget = MARCH_BUDGET                   # read at each call: a test may lower it
-    if all(isinstance(a, (float, int)) for a in given):
-        inputs = np.array([(h0, v0, x0, horizon / nodes) + given[4:]], dtype=float)
+    arrays = [a for a in given if isinstance(a, np.ndarray)]
+    if all(a.size == 1 for a in arrays):
+        shape = max((a.shape for a in arrays), key=len, default=())
+        row = [a.item() if isinstance(a, np.ndarray) else a for a in given]
+        row[_D] /= row[_NODES]                              # the horizon column holds d
         out = np.empty((1, len(SURVEY_FIELDS)))
-        _run(mode, scheme, inputs, constants, budget, path, out)
-        return out, ()
-    columns = np.broadcast_arrays(*(np.asarray(a, float) for a in given))
-    shape = columns[0].shape
-    inputs = np.empty((columns[0].size, _INPUTS))
-    for k, column in enumerate(columns):
-        inputs[:, k] = column.ravel()
-    inputs[:, _D] = inputs[:, _D] / inputs[:, _NODES]       # the horizon column holds d
+        _run(mode, scheme, np.array([row], dtype=float), constants, budget, path, out)
+        return out, shape
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    inputs = np.empty(shape + (_INPUTS,))
+    for k, column in enumerate(given):
+        inputs[..., k] = column
+    inputs = inputs.reshape(-1, _INPUTS)
+    inputs[:, _D] /= inputs[:, _NODES]                      # the horizon column holds d
     out = np.empty((inputs.shape[0], len(SURVEY_FIELDS)))
     workers = min(_CORES, inputs.shape[0])
     if (mode not in (SURVEY, FOLDS) or workers < 2
