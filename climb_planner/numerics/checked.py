@@ -33,7 +33,8 @@ def checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest, doublings=M
     """Survey exact climbs (1-D arrays) to ``accuracy``; return arrays by name.
 
     ``first``: the survey of the first grid when the caller has it (a plan's
-    exact survey, ``climbs.exact_survey``, as floats of one climb).
+    exact survey, ``climbs.exact_survey``, as floats of one climb, with its
+    'nodes').
     Names: those of ``shooting.survey`` on the first grid, with 'highest' (and
     'lowest'), its gamma(0) and rate those of the 4N grid's own fold, followed
     from the first survey's through the doublings (``shooting.local_folds``),
@@ -43,10 +44,11 @@ def checked_survey(constants, h0, v0, x0, horizon, accuracy, lowest, doublings=M
     followed on the last grid (``_confirm``).
     """
     count = h0.shape[0]
-    nodes = np.array([proxy_nodes(value) for value in horizon], dtype=np.int64)
+    nodes = np.array([proxy_nodes(value) for value in horizon] if first is None else
+                     [first['nodes']], dtype=np.int64)
     first_nodes = nodes.copy()
     result = (survey(RK8, constants, h0, v0, x0, horizon, nodes) if first is None else
-              {name: np.array([value]) for name, value in first.items()})
+              {name: np.array([value]) for name, value in first.items() if name != 'nodes'})
     result.update({'error': np.full(count, math.nan), 'met': np.zeros(count, bool)})
     checks = [('highest', 'fold_gamma0', 'highest_rate')] + (
         [('lowest', 'lowest_gamma0', 'lowest_rate')] if lowest else [])

@@ -31,6 +31,9 @@ PROXY_MAX_NODES = 500
 #: A plan's climb is certain while its grids' gamma(0) stay within this fraction of the
 #: root's distance to the end of its monotone piece (``uncertified``).
 CERTIFIED_FRACTION = 0.25
+#: Most doublings of the exact survey's steps where a plan's settled grids disagree with it
+#: (``certified_against``).
+REFERENCE_DOUBLINGS = 4
 #: A grid of at most DIRECT_STEPS stage evaluations finds the other climb on
 #: itself; a finer one extrapolates it from its companion.
 DIRECT_STEPS = 4096
@@ -54,10 +57,14 @@ def proxy_nodes(horizon):
     return min(max(2, math.ceil(horizon / PROXY_STEP)), PROXY_MAX_NODES)
 
 
-def exact_survey(problem):
-    """Survey the exact climb of ``problem`` (``shooting.survey`` fields, as floats)."""
-    return survey(RK8, problem.constants, problem.altitude, problem.speed, problem.x0,
-                  problem.horizon, proxy_nodes(problem.horizon), problem.target)
+def exact_survey(problem, nodes=None):
+    """Survey the exact climb of ``problem`` on ``nodes`` ``rk8`` steps (``proxy_nodes``'s).
+
+    Returns the ``shooting.survey`` fields, as floats, and 'nodes'.
+    """
+    nodes = proxy_nodes(problem.horizon) if nodes is None else nodes
+    return dict(survey(RK8, problem.constants, problem.altitude, problem.speed, problem.x0,
+                       problem.horizon, nodes, problem.target), nodes=nodes)
 
 
 def grid_survey(problem, nodes):
@@ -144,6 +151,31 @@ def uncertified(problem, u, companion, exact):
     if shift <= CERTIFIED_FRACTION * margin and coarse < margin:
         return None
     return max(shift, coarse), margin
+
+
+def certified_against(problem, u, companion, exact):
+    """Return (the exact survey the plan is checked against, ``uncertified``'s verdict).
+
+    A plan whose gamma(0) and its companion's agree within CERTIFIED_FRACTION
+    of the root's margin has settled; when it is still far from the exact
+    root, the exact survey's own error (steps of up to PROXY_STEP s) is what
+    separates them (at 428 ft/s and 263 s the root lies 1.8e-11 rad below the
+    fold, and the 14-step survey's root 1.1e-10 rad from the grids'). The
+    survey's steps are then doubled, at most REFERENCE_DOUBLINGS times, while
+    it stays resolved and has the climb, until it certifies the plan; the
+    finest such survey is the plan's exact survey from then on.
+    """
+    verdict = uncertified(problem, u, companion, exact)
+    if (verdict is None or companion is None or abs(wrapped(u[1, 0]) - wrapped(companion[1][1, 0]))
+            > CERTIFIED_FRACTION * verdict[1]):
+        return exact, verdict
+    limit = proxy_nodes(problem.horizon) * 2 ** REFERENCE_DOUBLINGS
+    while verdict is not None and exact['nodes'] < limit:
+        finer = exact_survey(problem, 2 * exact['nodes'])
+        if unresolved(finer) or not math.isfinite(finer[problem.climb]):
+            break
+        exact, verdict = finer, uncertified(problem, u, companion, finer)
+    return exact, verdict
 
 
 def shoot(problem, nodes, gamma0):

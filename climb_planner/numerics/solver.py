@@ -44,6 +44,7 @@ class _Plan(NamedTuple):
     error_estimate: float
     coarsest: tuple             # (steps, u) of the coarsest converged grid of the climb, or None
     uncertified: tuple          # ``climbs.uncertified``: (shift, margin) [rad] or None
+    exact: dict                 # the exact survey it is checked against (``certified_against``)
 
 
 def _newton(problem, nodes, initial_guess, solved, quadratic_constant):
@@ -133,7 +134,8 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
     if outcome.status is not ClimbStatus.CONVERGED:
         if bound is None:
             _, bound = climbs.grid_bound(problem, nodes)
-        return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None, None)
+        return _Plan(u, outcome, warm, coarse_iterations, bound, None, math.nan, None, None,
+                     exact)
     companion = solved[-1] if solved else None
     # A warm start, a ladder that failed or a shot: solve the companion from the plan (on
     # half the steps if N / 8 fails too).
@@ -155,9 +157,9 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
         estimate, extra = accuracy_module.checked_estimate(u, companion, problem.scheme,
                                                            estimate, outcome.update, solve)
         coarse_iterations += extra
+    exact, uncertified = climbs.certified_against(problem, u, companion, exact)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate,
-                 solved[0] if solved else companion,
-                 climbs.uncertified(problem, u, companion, exact))
+                 solved[0] if solved else companion, uncertified, exact)
 
 
 #: Most doublings of a grid whose failure the exact survey contradicts (``accuracy`` mode).
@@ -176,6 +178,7 @@ def _plan_to_accuracy(problem, accuracy, initial_guess, quadratic_constant, exac
     plan = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact)
     before = rounds = doublings = 0
     while rounds < accuracy_module.ACCURACY_ROUNDS:
+        exact = plan.exact                  # refined where a plan's settled grids disagree
         if too_coarse(plan, exact, problem):
             # A grid too coarse for the climb: its verdict is not the exact climb's.
             doublings += 1
@@ -311,6 +314,7 @@ def solve_climb(target_altitude: float, initial_speed: float, horizon: float, *,
                                          exact)
     else:
         plan, before = _plan(problem, nodes, initial_guess, [], quadratic_constant, exact), 0
+    exact = plan.exact
     u, (_, iterations, residual, update, history, step, _) = plan.u, plan.outcome
     status, status_message, gap, bound = answer(problem, plan, exact, accuracy)
     turns = climbs.wrapped(u[1, 0]) - u[1, 0]
