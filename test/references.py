@@ -202,6 +202,44 @@ def continuous_trajectory(target, v0, horizon, h0=0.0, x0=0.0):
     return trajectory(gamma0, dense=True).sol
 
 
+def backward_climb(target, v0, horizon, h0, gamma_f, v_f, rtol=1e-13):
+    """Return the exact climb to h(t_f) = target near a final state, shot backward.
+
+    Forward from t = 0 the flight-path angle near tan(gamma) = 1 / sin(e3) is
+    repelled, and near a fold of h(t_f) over gamma(0) a forward march loses
+    every digit of gamma(0); backward from t_f it is attracted. gamma(t_f) and
+    V(t_f), from ``gamma_f`` and ``v_f``, are solved for (scipy's hybrid
+    Powell) so that the backward DOP853 march reaches h(0) = h0 and V(0) = v0.
+    Returns the dense output, x shifted to x(0) = 0 (callable: t -> array of
+    shape (4, len(t))), and dH/dgamma0 [ft/rad] at the root: the variational
+    equation marched forward along it (a linear equation, whose growth is the
+    climb's own sensitivity).
+    """
+    def march(final, dense=False):
+        return integrate.solve_ivp(lambda t, u: paper_rhs(*u[:3]), (horizon, 0.0),
+                                   [target, final[0], final[1], 0.0], method='DOP853',
+                                   rtol=rtol, atol=1e-12, dense_output=dense)
+
+    def miss(final):
+        start = march(final).y[:, -1]
+        return [(start[0] - h0) / (1.0 + abs(h0)), (start[2] - v0) / v0]
+
+    found = optimize.root(miss, [gamma_f, v_f], method='hybr', options={'xtol': 1e-15})
+    assert max(abs(w) for w in miss(found.x)) < 1e-12, found
+    dense = march(found.x, dense=True).sol
+    shift = np.array([[0.0], [0.0], [0.0], [dense(0.0)[3]]])
+
+    def climb(t):
+        return dense(np.atleast_1d(t)) - shift
+
+    def tangent(t, w):
+        return paper_jacobian(*dense(t)[:3])[0] @ w
+
+    slope = integrate.solve_ivp(tangent, (0.0, horizon), [0.0, 1.0, 0.0, 0.0], method='DOP853',
+                                rtol=1e-10, atol=1e-12).y[0, -1]
+    return climb, slope
+
+
 def true_error(solution, exact):
     """Return the plan's error against ``exact`` (continuous_trajectory), as error_estimate's."""
     u = np.array([solution.h, solution.gamma, solution.V, solution.x])

@@ -230,6 +230,27 @@ def test_a_pilot_grids_unresolved_survey_is_not_the_answer():
         assert not (named and float(named.group(1)) < 1.0), solution.message
 
 
+def test_settled_grids_are_certified_against_a_finer_survey():
+    """363 ft/s for 236 s, 179 ft below the top: the root lies 4.7e-12 rad below the fold.
+
+    The exact survey's 12 steps put the root 2.4e-10 rad from where the
+    plan's grids agree to 1e-13 rad; a finer survey certifies the plan. The
+    climb, shot backward from its final state (where the flight-path angle is
+    attracted), is the plan's within its bound, on the rising flank of H below
+    the fold, and the other climb lies above it.
+    """
+    v0, horizon, h0, target = (362.72490553696275, 235.51280082016552, 33100.81690593153,
+                               101433.93796222583)
+    solution = solve_climb(target, v0, horizon, initial_altitude=h0, scheme='rk8',
+                           accuracy=1e-8)
+    assert solution.converged, solution.message
+    exact, slope = references.backward_climb(target, v0, horizon, h0, solution.gamma[-1],
+                                             solution.V[-1])
+    assert references.true_error(solution, exact) <= solution.error_estimate <= 1e-8
+    assert slope > 0.0
+    assert solution.other_climb_gamma0 > solution.gamma[0]
+
+
 def test_an_accuracy_plans_negative_answer_gives_the_exact_highest():
     """rk8 on its 4-step pilot (62.5 s steps) sees -34143 ft; the exact climb reaches 105136 ft."""
     exact = landscape(500.0, 250.0, 0.0)
