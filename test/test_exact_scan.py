@@ -28,6 +28,7 @@ import re
 import climb_planner
 from climb_planner import envelope, reachable_band, solve_climb
 from climb_planner.numerics import shooting
+from climb_planner.numerics.climbs import proxy_nodes
 from climb_planner.numerics.model import PAPER_AIRCRAFT
 from climb_planner.numerics.schemes import RK8
 import numpy as np
@@ -367,6 +368,21 @@ def test_a_survey_out_of_budget_says_unresolved(monkeypatch):
     assert band.error == math.inf
     cells = envelope([500.0, 960.0], [20.0, 40.0])
     assert np.isinf(cells.error).all() and cells.highest.shape == (2, 2)
+
+
+def test_an_unresolved_exact_survey_answers_without_the_grids_survey(monkeypatch):
+    """Unresolved whatever the plan's grid shows: no survey of 10^4 Euler steps for it.
+
+    Newton misses the unreachable target, and the answer's highest is the
+    exact survey's highest seen, not the grid's.
+    """
+    monkeypatch.setattr(shooting, 'MARCH_BUDGET', 36)
+    seen = shooting.survey(RK8, PAPER_AIRCRAFT.kernel_constants(), 0.0, 960.0, 0.0, 40.0,
+                           proxy_nodes(40.0), 40000.0)
+    assert seen['unresolved_low'] < seen['unresolved_high']
+    solution = solve_climb(40000.0, 960.0, 40.0)
+    assert solution.status.value == 'unresolved'
+    assert solution.highest_reachable == seen['highest']
 
 
 # The seeded scan over the whole space the docs claim.

@@ -172,9 +172,9 @@ class ClimbSolution:
         has no such climb, the grid's highest found uphill from the exact
         fold. An ``accuracy`` plan's ``unreachable``, ``no_such_climb`` or
         unresolved survey gives the exact climb's (its survey's, ``rk8``
-        steps of at most 20 s), not a coarse grid's. An ``unresolved``
-        answer's is the highest seen: H may rise higher where the survey did
-        not resolve it.
+        steps of at most 20 s), not a coarse grid's, and so does any plan
+        whose exact survey is not resolved. An ``unresolved`` answer's is the
+        highest seen: H may rise higher where the survey did not resolve it.
     quadratic_constant : float
         Newton's quadratic-convergence constant c, ``update_{k+1} <= c
         update_k^2``: the largest ratio this solve measured (``newton``; 0: none

@@ -72,8 +72,10 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     Newton's (u, outcome) when it converged on that climb (``climbs.is_climb``
     against the exact survey ``exact``); otherwise the root asked for is found
     on the grid (near the exact one, or by a survey of the grid, which also
-    gives ``bound``, see ``climbs.grid_bound``) and
-    Newton starts again from its march (shooting). When that Newton cannot
+    gives ``bound``, see ``climbs.grid_bound``; not when the exact survey is
+    not resolved, which makes the answer ``unresolved`` and its bound the
+    exact survey's highest seen) and Newton starts again from its march
+    (shooting). When that Newton cannot
     converge and the march's residual meets residual_tolerance, the march is
     the plan. ``outcome`` None: Newton did not run.
     """
@@ -86,6 +88,10 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
         negative = climbs.negative_bound(problem, nodes, exact)
         if negative is not None:
             status, bound = ClimbStatus(negative[0]), negative[1]
+        elif climbs.unresolved(exact):
+            # The answer is unresolved whatever the grid's survey says (``verdict.answer``).
+            status = ClimbStatus.UNRESOLVED
+            bound = (exact['highest'], exact['fold_gamma0'], climbs.unresolved(exact))
         else:
             grid, bound = climbs.grid_bound(problem, nodes)
             root = grid[problem.climb]
