@@ -252,6 +252,25 @@ def test_settled_grids_are_certified_against_a_finer_survey():
     assert solution.other_climb_gamma0 > solution.gamma[0]
 
 
+def test_a_bound_near_a_fold_holds_newtons_rounding():
+    """435 ft/s for 211 s, 3.6 ft below the top: the steep root 6.5e-10 rad above the fold.
+
+    The residual of the 128 rk8 steps is at its rounding floor (2.7e-12) and
+    the plan, one Newton iteration from its 64-step companion prolonged,
+    keeps that grid's offset: 1.43e-11 from the exact climb (shot backward),
+    where the difference of the two grids plus the update is 1.01e-11.
+    """
+    v0, horizon, h0, target = (435.3426737191771, 211.48988375987264, 22939.73673484922,
+                               100948.56151235955)
+    solution = solve_climb(target, v0, horizon, initial_altitude=h0, scheme='rk8',
+                           accuracy=1e-10, climb='steep')
+    assert solution.converged, solution.message
+    exact, slope = references.backward_climb(target, v0, horizon, h0, solution.gamma[-1],
+                                             solution.V[-1])
+    assert slope < 0.0
+    assert references.true_error(solution, exact) <= solution.error_estimate <= 1e-10
+
+
 def test_an_accuracy_plans_negative_answer_gives_the_exact_highest():
     """rk8 on its 4-step pilot (62.5 s steps) sees -34143 ft; the exact climb reaches 105136 ft."""
     exact = landscape(500.0, 250.0, 0.0)

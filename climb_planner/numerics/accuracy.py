@@ -6,7 +6,11 @@ coarser grid (the ladder's finest grid, M ~ N / 8), Richardson's argument gives
 the plan's error at the companion's times: ``u_N - u* ~ (u_M - u_N) / ((N /
 M)^q - 1)`` when the error falls as N^-q between the two grids.
 ``error_estimate`` is that, in the residual's relative max-norm (``newton``),
-plus the plan's Newton ``update`` (its distance from the discrete solution).
+plus the plan's distance from the discrete solution (``newton_distance``): its
+last Newton update, and NEWTON_NOISE times its update and residual. Near a
+fold the residual is at its rounding floor (a few 1e-12 over 128 ``rk8``
+steps) and Newton's steps wander with it; a plan seeded from the grid before
+keeps that grid's offset, so the difference between the two does not show it.
 
 - Euler and RK4: q = p, an *estimate*. Measured against shooting on the ODE
   (DOP853, rtol 1e-13), four cases: 0.955 to 1.079 times the true error for
@@ -48,12 +52,22 @@ ACCURACY_ROUNDS = 6
 RK8_GROWTH = 4
 #: Differences between grids this small are rounding (``solver`` checks rk8's premise).
 ROUNDING_DIFFERENCE = 1e-12
+#: A plan's distance from its discrete solution is at most its update and this many times
+#: its update and residual (``newton_distance``). Measured near folds in slow flight: over 344
+#: ``rk8`` plans within 3000 ft below the top, the true error reached 1.41 times a bound
+#: without this term (10^-11, 128 steps, root 6e-10 rad above the fold) and 0.56 times with it.
+NEWTON_NOISE = 2.0
 #: Points of the Lagrange interpolation of the plan at the companion's times
 #: when they are not samples of the plan (degree 5: exact to O(d^6)).
 INTERPOLATION_POINTS = 6
 
 
-def error_estimate(u, companion, scheme, update, size=None):
+def newton_distance(update, residual):
+    """Return the converged plan's distance from its discrete solution (module docstring)."""
+    return update + NEWTON_NOISE * (update + residual)
+
+
+def error_estimate(u, companion, scheme, distance, size=None):
     """Return the estimated relative error of the plan u against the ODE (module docstring).
 
     Parameters
@@ -64,8 +78,9 @@ def error_estimate(u, companion, scheme, update, size=None):
         A converged coarser grid, M < N; None gives nan.
     scheme : schemes.Scheme
         Its ``estimate_order`` is q (module docstring).
-    update : float
-        The plan's final Newton update (relative).
+    distance : float
+        The plan's distance from its discrete solution (``newton_distance``;
+        relative).
     size : ndarray, shape (4,), optional
         ``max_n |u_k(n)|`` (Newton's ``Outcome.size``); computed when not given.
     """
@@ -82,7 +97,7 @@ def error_estimate(u, companion, scheme, update, size=None):
         size = np.empty(4)
         _sizes(u, size)
     return (_relative_difference(u, coarse, at, stride, size)
-            / ((big_n / coarse_nodes) ** scheme.estimate_order - 1.0) + update)
+            / ((big_n / coarse_nodes) ** scheme.estimate_order - 1.0) + distance)
 
 
 @kernel
@@ -111,7 +126,7 @@ def _relative_difference(u, coarse, at, stride, size):
     return largest
 
 
-def checked_estimate(u, companion, scheme, estimate, update, solve):
+def checked_estimate(u, companion, scheme, estimate, distance, solve):
     """Return (the estimate checked on a third grid, Newton iterations that took).
 
     ``solve(start, steps)`` solves the plan's climb on ``steps`` from the states
@@ -121,13 +136,13 @@ def checked_estimate(u, companion, scheme, estimate, update, solve):
     the order three grids show (``_observed_estimate``); otherwise as given.
     """
     if scheme.bound:
-        return _checked_bound(companion, scheme, estimate, update, solve)
+        return _checked_bound(companion, scheme, estimate, distance, solve)
     if scheme.order_observed:
-        return _observed_estimate(u, companion, scheme, estimate, update, solve)
+        return _observed_estimate(u, companion, scheme, estimate, distance, solve)
     return estimate, 0
 
 
-def _checked_bound(companion, scheme, bound, update, solve):
+def _checked_bound(companion, scheme, bound, distance, solve):
     """Check the premise of a ``Scheme.bound`` on a third grid; return (bound or nan, iterations).
 
     The bound |u_N - u_{N/2}| holds when doubling the steps at least halves the
@@ -143,13 +158,13 @@ def _checked_bound(companion, scheme, bound, update, solve):
     if u is None:
         return math.nan, iterations
     coarser = error_estimate(coarse, (third, u), scheme, 0.0)
-    finer = bound - update
+    finer = bound - distance
     if finer <= 0.5 * coarser or finer <= ROUNDING_DIFFERENCE:
         return bound, iterations
     return math.nan, iterations
 
 
-def _observed_estimate(u, companion, scheme, estimate, update, solve):
+def _observed_estimate(u, companion, scheme, estimate, distance, solve):
     """Return (the estimate checked on a middle grid, iterations): ``Scheme.order_observed``.
 
     The plan u on N steps is solved again on K = N / 2; with the companion's M
@@ -163,7 +178,7 @@ def _observed_estimate(u, companion, scheme, estimate, update, solve):
     nodes = u.shape[1] - 1
     coarse_nodes, _ = companion
     middle = nodes // 2
-    if middle <= coarse_nodes or estimate - update <= ROUNDING_DIFFERENCE:
+    if middle <= coarse_nodes or estimate - distance <= ROUNDING_DIFFERENCE:
         return estimate, 0
     u_middle, iterations = solve(u, middle)
     if u_middle is None:
@@ -175,7 +190,7 @@ def _observed_estimate(u, companion, scheme, estimate, update, solve):
     if not difference > ROUNDING_DIFFERENCE:
         return estimate, iterations
     p = observed_order(difference, coarser, ratio, coarser_ratio, q)
-    return max(estimate, difference / (ratio ** p - 1.0) + update), iterations
+    return max(estimate, difference / (ratio ** p - 1.0) + distance), iterations
 
 
 def observed_order(difference, coarser_difference, ratio, coarser_ratio, order):

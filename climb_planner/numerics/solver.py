@@ -152,7 +152,8 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
         coarse_iterations += extra
         if landed.status is ClimbStatus.CONVERGED:
             companion = (coarse, u_coarse)
-    estimate = accuracy_module.error_estimate(u, companion, problem.scheme, outcome.update,
+    distance = accuracy_module.newton_distance(outcome.update, outcome.residual)
+    estimate = accuracy_module.error_estimate(u, companion, problem.scheme, distance,
                                               outcome.size)
     if companion is not None:
         def solve(start, steps):
@@ -161,7 +162,7 @@ def _plan(problem, nodes, initial_guess, solved, quadratic_constant, exact):
             return solved_u if landed.status is ClimbStatus.CONVERGED else None, iterations
 
         estimate, extra = accuracy_module.checked_estimate(u, companion, problem.scheme,
-                                                           estimate, outcome.update, solve)
+                                                           estimate, distance, solve)
         coarse_iterations += extra
     exact, uncertified = climbs.certified_against(problem, u, companion, exact)
     return _Plan(u, outcome, warm, coarse_iterations, bound, companion, estimate,
