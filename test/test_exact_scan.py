@@ -271,6 +271,21 @@ def test_a_bound_near_a_fold_holds_newtons_rounding():
     assert references.true_error(solution, exact) <= solution.error_estimate <= 1e-10
 
 
+def test_an_error_no_grid_can_bound_is_not_met(monkeypatch):
+    """A plan whose grids never bound its error says so, rather than printing nan.
+
+    As near a fold narrower than the grids follow (477 ft/s for 250 s, 6 ft
+    below the top, rk8 at 1e-6: gamma(0) rounded to a double moves the late
+    climb between grids); here every grid's check of rk8's bound fails.
+    """
+    from climb_planner.numerics import accuracy as module
+    monkeypatch.setattr(module, 'checked_estimate', lambda *args: (math.nan, 0))
+    solution = solve_climb(35000.0, 960.0, 40.0, scheme='rk8', accuracy=1e-9)
+    assert solution.status.value == 'inaccurate' and math.isnan(solution.error_estimate)
+    assert 'error against the exact climb is not known' in solution.message
+    assert 'nan' not in solution.message
+
+
 def test_an_accuracy_plans_negative_answer_gives_the_exact_highest():
     """rk8 on its 4-step pilot (62.5 s steps) sees -34143 ft; the exact climb reaches 105136 ft."""
     exact = landscape(500.0, 250.0, 0.0)

@@ -65,6 +65,12 @@ UNCERTIFIED = ('the {climb} climb to {target:.10g} ft in {horizon:g} s starts wi
                'certain; try scheme rk8 with accuracy')
 
 
+#: The inaccurate message of a plan whose error no grid could bound or estimate.
+UNKNOWN_ERROR = ('converged on {nodes} steps, but its error against the exact climb is not '
+                 'known (the differences between its grids do not fall as the steps double) '
+                 'and so does not meet accuracy {accuracy:g}')
+
+
 #: The unresolved message of an unreachable verdict whose fold's height does not settle as the
 #: steps of the exact climb are doubled (``reach.checked_highest``).
 UNSETTLED_FOLD = ('the highest h(t_f) of the exact climb, at gamma(0) ~ {low:.10g} rad, is not '

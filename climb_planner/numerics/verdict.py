@@ -14,7 +14,7 @@ import math
 from . import climbs, resolve
 from .reach import checked_highest, DEFAULT_ACCURACY
 from .result import (BEYOND_RESOLVED, ClimbStatus, MESSAGES, NO_VALID_CLIMB, UNCERTIFIED,
-                     UNSETTLED_FOLD, UNSOLVED_GRIDS)
+                     UNKNOWN_ERROR, UNSETTLED_FOLD, UNSOLVED_GRIDS)
 
 #: An estimate (not a bound) meets an accuracy with this factor to spare.
 ESTIMATE_MARGIN = 1.25
@@ -86,4 +86,6 @@ def answer(problem, plan, exact, accuracy):
             bound = (highest, gamma0, None)
     if status is ClimbStatus.UNREACHABLE and not math.isfinite(bound[0]):
         return status, MESSAGES[status].split(';')[0] + NO_VALID_CLIMB, None, bound
+    if status is ClimbStatus.INACCURATE and math.isnan(plan.error_estimate):
+        return status, UNKNOWN_ERROR, None, bound
     return status, MESSAGES[status], None, bound
