@@ -118,18 +118,22 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
     a large survey is split across the cores (the result does not depend on
     it).
     """
-    given = [a if isinstance(a, (float, int)) else np.asarray(a, float)
-             for a in (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)]
+    given = (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)
     path = _NO_PATH if path is None else path
     budget = MARCH_BUDGET                   # read at each call: a test may lower it
+    if all(isinstance(a, (float, int)) for a in given):
+        out = np.empty((1, len(SURVEY_FIELDS)))
+        inputs = np.array([(h0, v0, x0, horizon / nodes) + given[4:]], dtype=float)
+        _run(mode, scheme, inputs, constants, budget, path, out)
+        return out, ()
+    given = [a if isinstance(a, (float, int)) else np.asarray(a, float) for a in given]
     arrays = [a for a in given if isinstance(a, np.ndarray)]
     if all(a.size == 1 for a in arrays):
-        shape = max((a.shape for a in arrays), key=len, default=())
         row = [a.item() if isinstance(a, np.ndarray) else a for a in given]
         row[_D] /= row[_NODES]                              # the horizon column holds d
         out = np.empty((1, len(SURVEY_FIELDS)))
         _run(mode, scheme, np.array([row], dtype=float), constants, budget, path, out)
-        return out, shape
+        return out, max((a.shape for a in arrays), key=len)
     shape = np.broadcast_shapes(*(a.shape for a in arrays))
     inputs = np.empty(shape + (_INPUTS,))
     for k, column in enumerate(given):
