@@ -232,7 +232,7 @@ def test_a_pilot_grids_unresolved_survey_is_not_the_answer():
 
 
 def test_settled_grids_are_certified_against_a_finer_survey():
-    """363 ft/s for 236 s, 179 ft below the top: the root lies 4.7e-12 rad below the fold.
+    """363 ft/s for 236 s, 179 ft below the top: the root lies 2.4e-12 rad below the fold.
 
     The exact survey's 12 steps put the root 2.4e-10 rad from where the
     plan's grids agree to 1e-13 rad; a finer survey certifies the plan. The

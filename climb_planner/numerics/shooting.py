@@ -122,8 +122,8 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
     path = _NO_PATH if path is None else path
     budget = MARCH_BUDGET                   # read at each call: a test may lower it
     if all(isinstance(a, (float, int)) for a in given):
-        out = np.empty((1, len(SURVEY_FIELDS)))
         inputs = np.array([(h0, v0, x0, horizon / nodes) + given[4:]], dtype=float)
+        out = np.empty((1, len(SURVEY_FIELDS)))
         _run(mode, scheme, inputs, constants, budget, path, out)
         return out, ()
     given = [a if isinstance(a, (float, int)) else np.asarray(a, float) for a in given]

@@ -75,9 +75,9 @@ def _land(problem, nodes, u, outcome, exact, quadratic_constant):
     gives ``bound``, see ``climbs.grid_bound``; not when the exact survey is
     not resolved, which makes the answer ``unresolved`` and its bound the
     exact survey's highest seen) and Newton starts again from its march
-    (shooting). When that Newton cannot
-    converge and the march's residual meets residual_tolerance, the march is
-    the plan. ``outcome`` None: Newton did not run.
+    (shooting). When that Newton cannot converge and the march's residual
+    meets residual_tolerance, the march is the plan. ``outcome`` None: Newton
+    did not run.
     """
     if (outcome is not None and outcome.status is ClimbStatus.CONVERGED
             and climbs.is_climb(climbs.wrapped(u[1, 0]), exact, problem.climb)):
