@@ -115,25 +115,31 @@ def _call(mode, scheme, constants, h0, v0, x0, horizon, nodes, target=math.nan, 
 
     One climb (scalars, or arrays of one element) goes in as one row without
     numpy's broadcasting, which costs more than the marches of a short climb;
-    a large survey is split across the cores (the result does not depend on
-    it).
+    more go through ``_many``.
     """
     given = (h0, v0, x0, horizon, nodes, target, low, high, rising, gamma0)
     path = _NO_PATH if path is None else path
     budget = MARCH_BUDGET                   # read at each call: a test may lower it
-    if all(isinstance(a, (float, int)) for a in given):
-        inputs = np.array([(h0, v0, x0, horizon / nodes) + given[4:]], dtype=float)
-        out = np.empty((1, len(SURVEY_FIELDS)))
-        _run(mode, scheme, inputs, constants, budget, path, out)
-        return out, ()
-    given = [a if isinstance(a, (float, int)) else np.asarray(a, float) for a in given]
-    arrays = [a for a in given if isinstance(a, np.ndarray)]
-    if all(a.size == 1 for a in arrays):
-        row = [a.item() if isinstance(a, np.ndarray) else a for a in given]
-        row[_D] /= row[_NODES]                              # the horizon column holds d
-        out = np.empty((1, len(SURVEY_FIELDS)))
-        _run(mode, scheme, np.array([row], dtype=float), constants, budget, path, out)
-        return out, max((a.shape for a in arrays), key=len)
+    shape = ()
+    if not all(isinstance(a, (float, int)) for a in given):
+        given = [a if isinstance(a, (float, int)) else np.asarray(a, float) for a in given]
+        arrays = [a for a in given if isinstance(a, np.ndarray)]
+        if not all(a.size == 1 for a in arrays):
+            return _many(mode, scheme, constants, given, arrays, budget, path)
+        shape = max((a.shape for a in arrays), key=len)
+        given = [a.item() if isinstance(a, np.ndarray) else a for a in given]
+    row = list(given)
+    row[_D] /= row[_NODES]                                  # the horizon column holds d
+    out = np.empty((1, len(SURVEY_FIELDS)))
+    _run(mode, scheme, np.array([row], dtype=float), constants, budget, path, out)
+    return out, shape
+
+
+def _many(mode, scheme, constants, given, arrays, budget, path):
+    """Run ``_run`` on the broadcast of ``given`` (scalars and ``arrays``); return (out, shape).
+
+    A large survey is split across the cores (the result does not depend on it).
+    """
     shape = np.broadcast_shapes(*(a.shape for a in arrays))
     inputs = np.empty(shape + (_INPUTS,))
     for k, column in enumerate(given):
