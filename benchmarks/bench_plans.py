@@ -11,6 +11,11 @@ shared machine's speed swings by 1.5x within seconds; batches a few
 milliseconds apart see the same speed, so each round's ratio (this checkout /
 the other) is paired. The figures are the medians over rounds of each
 checkout's time and of the paired ratios, with the middle half of the ratios.
+
+For the certified plans (FLOOR_CASES) a further row times, in this checkout's
+process, only the kernels such a plan cannot do without, run back to back
+(``certified_floor.py``), against the other checkouts' whole plans: what no
+orchestration of the certified plan can undercut.
 """
 
 import argparse
@@ -31,23 +36,33 @@ CASES = [
     ('unreachable 60000 ft, rk8 1e-9', {'target_altitude': 60000.0, 'scheme': 'rk8',
                                         'accuracy': 1e-9}),
 ]
+#: The cases whose floor (``certified_floor.kernels_alone``) this checkout also times.
+FLOOR_CASES = (1, 2)
 
-#: Run in each process: read a case's index per line, answer us a plan of one batch.
+#: Run in each process: read a case's index per line ('f' before it: the case's floor in
+#: this checkout, its plan in the others), answer us a plan of one batch.
 CODE = """
 import sys, time
 sys.path.insert(0, {tree!r})
 from climb_planner import solve_climb
 cases = [{{'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0, **extra}}
          for _, extra in {cases!r}]
-for arguments in cases:
+plans = [lambda arguments=arguments: solve_climb(**arguments) for arguments in cases]
+floors = dict(enumerate(plans))
+if {floor!r}:
+    sys.path.insert(0, {benchmarks!r})
+    from certified_floor import kernels_alone
+    floors.update((case, kernels_alone(cases[case])[0]) for case in {floor_cases!r})
+for plan in [*plans, *floors.values()]:
     for _ in range(3):
-        solve_climb(**arguments)
+        plan()
 print('ready', flush=True)
 for line in sys.stdin:
-    arguments = cases[int(line)]
+    line = line.strip()
+    plan = floors[int(line[1:])] if line.startswith('f') else plans[int(line)]
     start = time.perf_counter()
     for _ in range({batch}):
-        solve_climb(**arguments)
+        plan()
     print((time.perf_counter() - start) / {batch} * 1e6, flush=True)
 """
 
@@ -55,15 +70,17 @@ for line in sys.stdin:
 class Checkout:
     """A warmed-up process of one tree that times batches on request."""
 
-    def __init__(self, tree, batch):
+    def __init__(self, tree, batch, floor=False):
+        code = CODE.format(tree=str(tree), cases=CASES, batch=batch, floor=floor,
+                           benchmarks=str(HERE / 'benchmarks'), floor_cases=FLOOR_CASES)
         self.process = subprocess.Popen(
-            [sys.executable, '-c', CODE.format(tree=str(tree), cases=CASES, batch=batch)],
+            [sys.executable, '-c', code],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         if self.process.stdout.readline().strip() != 'ready':
             raise SystemExit(f'{tree}: the measuring process did not start')
 
     def time(self, case):
-        """Return us a plan of one batch of CASES[case]."""
+        """Return us a plan of one batch of CASES[case] (a str 'f<k>': case k's floor)."""
         self.process.stdin.write(f'{case}\n')
         self.process.stdin.flush()
         return float(self.process.stdout.readline())
@@ -87,18 +104,21 @@ def main():
     parser.add_argument('--batch', type=int, default=10)
     options = parser.parse_args()
     trees = [HERE, *options.checkouts]
-    checkouts = [Checkout(tree, options.batch) for tree in trees]
-    times = [[[] for _ in CASES] for _ in trees]
+    checkouts = [Checkout(tree, options.batch, floor=k == 0) for k, tree in enumerate(trees)]
+    rows = [*range(len(CASES)), *(f'f{case}' for case in FLOOR_CASES)]
+    names = [name for name, _ in CASES] + [f'  kernels alone: {CASES[case][0]}'
+                                           for case in FLOOR_CASES]
+    times = [[[] for _ in rows] for _ in trees]
     for round_ in range(options.rounds):
-        for case in range(len(CASES)):
+        for case, request in enumerate(rows):
             order = range(len(trees)) if round_ % 2 == 0 else reversed(range(len(trees)))
             for k in order:
-                times[k][case].append(checkouts[k].time(case))
+                times[k][case].append(checkouts[k].time(request))
     for checkout in checkouts:
         checkout.close()
     print(f'{options.rounds} rounds of one batch of {options.batch} plans per checkout and '
           'case, interleaved')
-    for case, (name, _) in enumerate(CASES):
+    for case, name in enumerate(names):
         line = [f'{name:32s}']
         for k in range(len(trees)):
             line.append(f'{statistics.median(times[k][case]):9.1f} us')

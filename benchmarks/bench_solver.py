@@ -8,9 +8,10 @@ line (the two timed interleaved, ten of ours to one of it) and
 from our guess; ``scipy.integrate.solve_bvp`` on the continuous problem (tol 1e-8, for
 context); then N = 10^3 .. 10^6 with peak extra memory. Then ``accuracy=1e-9`` (RK4 and
 rk8) against solve_bvp and against CasADi's fastest way to |gamma(0)
-error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its Newton rootfinder; the
-three timed interleaved; ``pip install -r
-benchmarks/requirements.txt``), with the true errors (shooting with DOP853, rtol 1e-13);
+error| <= 1e-9 (Legendre collocation, degree 4 on 2 intervals, its Newton rootfinder; timed
+interleaved with ours; ``pip install -r
+benchmarks/requirements.txt``), with the true errors (shooting with DOP853, rtol 1e-13),
+and against the kernels alone each certified plan cannot do without (``certified_floor``);
 RK4 on 200 steps, its error and observed order; hard and unreachable targets; and the
 cold start (import + ``precompile()``, every kernel ready) of a fresh process with an
 empty kernel cache (compiles) and of a second one (loads the cache).
@@ -34,6 +35,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 
 import references  # noqa: E402, I100  (the test suite's independent references)
+from certified_floor import kernels_alone  # noqa: E402, I100  (beside this script)
 
 PAPER = {'target_altitude': 35000.0, 'initial_speed': 960.0, 'horizon': 40.0}
 HARD = [(37630.0, 960.0, 40.0, 0.0), (10000.0, 500.0, 120.0, 0.0), (0.0, 900.0, 60.0, 30000.0),
@@ -187,20 +189,28 @@ def accuracy_comparisons(repeat, bvp):
               f'estimate {plan.error_estimate:.2e}, true error '
               f'{references.true_error(plan, exact):.2e}, |gamma(0) error| '
               f'{abs(plan.gamma[0] - gamma_exact):.1e} rad)')
+    floors = {scheme: kernels_alone(dict(PAPER, accuracy=1e-9, scheme=scheme))[0]
+              for scheme in plans}
+    floor = {scheme: median_time(function, repeat * 10) for scheme, function in floors.items()}
+    print(f"  kernels alone (certified_floor.py): 'rk4' {floor['rk4'] * 1e6:.1f} us, 'rk8' "
+          f"{floor['rk8'] * 1e6:.1f} us")
     result = bvp_paper_case()
     print(f'  scipy solve_bvp (tol 1e-8) {bvp * 1e3:.2f} ms: ratio {bvp / alone["rk4"]:.1f}x '
-          f'RK4, {bvp / alone["rk8"]:.1f}x rk8; its |gamma(0) error| '
+          f'RK4, {bvp / alone["rk8"]:.1f}x rk8 ({bvp / floor["rk4"]:.1f}x and '
+          f'{bvp / floor["rk8"]:.1f}x their kernels alone); its |gamma(0) error| '
           f'{abs(result.sol(0.0)[1] - gamma_exact):.1e} rad')
     try:
         collocation = casadi_collocation()
     except ImportError:
         print('  casadi: not installed (pip install -r benchmarks/requirements.txt)')
         return
-    rk4, rk8, theirs = interleaved([plans['rk4'], plans['rk8'], collocation], repeat * 10)
+    rk4, rk8, floor_rk8, theirs = interleaved(
+        [plans['rk4'], plans['rk8'], floors['rk8'], collocation], repeat * 10)
     print(f'  CasADi Legendre d=4 x 2 intervals + Newton rootfinder, interleaved with ours: '
           f'{theirs * 1e6:.1f} us; its |gamma(0) error| {abs(collocation() - gamma_exact):.1e} '
           f'rad')
-    print(f"    scheme 'rk8' {rk8 * 1e6:.1f} us: {theirs / rk8:.2f}x faster; "
+    print(f"    scheme 'rk8' {rk8 * 1e6:.1f} us: {theirs / rk8:.2f}x faster (its kernels alone "
+          f'{floor_rk8 * 1e6:.1f} us: {theirs / floor_rk8:.2f}x); '
           f"'rk4' {rk4 * 1e6:.1f} us: {theirs / rk4:.2f}x")
 
 
