@@ -21,7 +21,7 @@ import math
 from climb_planner import solve_climb
 from climb_planner.numerics import climbs, guess, newton, shooting, solver
 from climb_planner.numerics.inputs import DEFAULTS
-from climb_planner.numerics.model import PAPER_AIRCRAFT
+from climb_planner.numerics.model import checked_aircraft
 from climb_planner.numerics.schemes import RK8, SCHEMES
 import numpy as np
 
@@ -50,7 +50,7 @@ def kernels_alone(arguments):
         raise ValueError('the floor is that of a converged plan')
     given = {**DEFAULTS, **arguments}
     scheme = SCHEMES[given['scheme']].code
-    constants = PAPER_AIRCRAFT.kernel_constants()
+    constants = checked_aircraft(arguments.get('aircraft')).kernel_constants()
     h0, v0, x0 = given['initial_altitude'], given['initial_speed'], given['initial_x']
     horizon, target = given['horizon'], given['target_altitude']
     climb = given['climb']
