@@ -15,7 +15,7 @@ checkout's time and of the paired ratios, with the middle half of the ratios.
 For the certified plans (FLOOR_CASES) a further row times, in this checkout's
 process, only the kernels such a plan cannot do without, run back to back
 (``certified_floor.py``), against the other checkouts' whole plans: what no
-orchestration of those kernels can undercut.
+orchestration that runs those kernels one after another can undercut.
 """
 
 import argparse
